@@ -1,0 +1,189 @@
+"""Stage 10 — the ``uuvsynth`` command: a thin layer over the Python API (SPEC B3).
+
+Every command turns its options into API calls, prints text (stdout) or one JSON document
+(``--json``), and leaves with the exit code of SPEC B3. Errors are caught once, here: a
+:class:`~uuvsynth.errors.UuvsynthError` prints its one-line message on stderr and exits with its
+code; anything else is a bug, reported in one line with exit code 70 (set ``UUVSYNTH_DEBUG=1`` for
+the traceback). No traceback reaches the user and no output file is half-written.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from . import report
+from .certificate import design as run_design
+from .certificate import dwell_map
+from .config import FORMULATIONS, OBJECTIVES, SOLVERS, load_topology, override_design
+from .errors import UuvsynthError
+from .spectra import analyze as run_analyze
+from .spectra import check_assumptions
+from .synthesis import synthesize
+
+EXIT_INTERNAL = 70  # not in SPEC B3: a bug in uuvsynth, never a property of the input
+
+
+def _guarded(fn):
+    """Catch errors once at the CLI boundary: one line on stderr, the documented exit code."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            code = fn(*args, **kwargs)
+        except UuvsynthError as exc:
+            click.echo(f"uuvsynth: error: {exc}", err=True)
+            sys.exit(exc.exit_code)
+        except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit):
+            raise
+        except Exception as exc:  # a bug: say so in one line, keep the traceback for debugging
+            if os.environ.get("UUVSYNTH_DEBUG"):
+                raise
+            msg = str(exc).splitlines()[0] if str(exc) else ""
+            click.echo(f"uuvsynth: internal error ({type(exc).__name__}: {msg}); please report it "
+                       "(UUVSYNTH_DEBUG=1 shows the traceback)", err=True)
+            sys.exit(EXIT_INTERNAL)
+        sys.exit(code or 0)
+
+    return wrapper
+
+
+def _design_options(fn):
+    """Options that override the topology file's ``design:`` section."""
+    options = [
+        click.option("--observer-decay", type=float, help="α_o, observer decay rate (1/s)."),
+        click.option("--controller-decay", type=float, help="α_c, controller decay rate (1/s)."),
+        click.option("--gamma", type=float, help="γ > 0 of (62)/(63)."),
+        click.option("--paper-strict/--no-paper-strict", default=None, help="α_o = α_c = 0, as in the paper."),
+        click.option("--objective", type=click.Choice(OBJECTIVES), help="min-gain (log det) or feasibility."),
+        click.option("--formulation", type=click.Choice(FORMULATIONS), help="Per-channel 3×3/2×2 LMIs or the paper's 15×15/10×10."),
+        click.option("--solver", type=click.Choice(SOLVERS, case_sensitive=False), help="Conic solver."),
+        click.option("--tolerance", type=float, help="Solver tolerance; the LMI margin is ten times it."),
+    ]
+    for option in reversed(options):
+        fn = option(fn)
+    return fn
+
+
+def _echo_json(doc) -> None:
+    click.echo(report.dumps(doc), nl=False)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(package_name="uuvsynth")
+def main() -> None:
+    """Design and certify DESO consensus controllers for fleets of UUVs.
+
+    Exit codes: 0 success, 1 not certified / a verification check failed, 2 usage or configuration
+    error, 3 LMI infeasible or solver failure, 4 simulation failure.
+    """
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth design configs/paper_switching.yaml
+  uuvsynth design configs/ring8.yaml -o ring8.gains.json --observer-decay 1
+  uuvsynth design configs/paper_fixed.yaml --paper-strict --json""")
+@click.argument("topology", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
+              help="Gains file to write (YAML, or JSON if it ends in .json). Default: TOPOLOGY-STEM.gains.yaml here.")
+@click.option("--json", "as_json", is_flag=True, help="Print the gains document as JSON instead of a summary.")
+@_design_options
+@_guarded
+def design(topology, output, as_json, **overrides):
+    """Synthesise the DESO gain L and consensus gain K for TOPOLOGY, certify them, write the gains.
+
+    Exit 0 when certified, 1 when the gains were written but are not certified.
+    """
+    top = load_topology(topology)
+    settings = override_design(top.design, **{k: (v.upper() if k == "solver" and v else v) for k, v in overrides.items()})
+    d = run_design(top, settings)
+    output = output or f"{Path(topology).stem}.gains.yaml"
+    doc = report.gains_document(d)
+    report.write_atomic(output, report.dumps(doc, output))
+    if as_json:
+        _echo_json(doc)
+    else:
+        click.echo(report.design_text(d, output))
+    return d.exit_code
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth certify configs/*.yaml
+  uuvsynth certify configs/*.yaml --junit certify.xml      # CI: publish the JUnit file""")
+@click.argument("topologies", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print [{file, certified, exit_code, reasons}] as JSON.")
+@click.option("--junit", type=click.Path(dir_okay=False), help="Also write a JUnit XML report to this file.")
+@_guarded
+def certify(topologies, as_json, junit):
+    """Design and certify each TOPOLOGY file; one line per file and a total.
+
+    The exit code is the worst over the files (0 all certified, 1 some not certified, 2/3 errors).
+    Nothing is written except the JUnit file.
+    """
+    batch = report.Report()
+    for path in topologies:
+        start = time.perf_counter()
+        try:
+            d = run_design(load_topology(path))
+            outcome = report.Outcome(path, d.exit_code, d.certificate.reasons, d, time.perf_counter() - start)
+        except UuvsynthError as exc:
+            outcome = report.Outcome(path, exc.exit_code, (str(exc),), None, time.perf_counter() - start)
+        batch.add(outcome)
+        if not as_json:
+            click.echo(batch.line(outcome))
+    if junit:
+        report.write_atomic(junit, batch.junit())
+    if as_json:
+        _echo_json(batch.json_document())
+    else:
+        click.echo(batch.summary())
+    return batch.exit_code
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth analyze configs/example1.yaml             # spectrum, then exit 2: 3, 4 unreachable
+  uuvsynth analyze configs/paper_switching.yaml --dwell-map
+  uuvsynth analyze configs/paper_switching.yaml --dwell-map --dwell-range 0.05 3 --points 300 --json""")
+@click.argument("topology", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
+@click.option("--dwell-map", "with_map", is_flag=True,
+              help="Switching sets: ρ(Φ_obs), ρ(Φ_ctl) over a range of common dwell times, with the stable ranges.")
+@click.option("--dwell-range", nargs=2, type=float, default=(0.02, 4.0), show_default=True, metavar="MIN MAX",
+              help="Range of common dwell times for --dwell-map (s).")
+@click.option("--points", type=click.IntRange(2, 100000), default=200, show_default=True, help="Grid points of --dwell-map.")
+@_guarded
+def analyze(topology, as_json, with_map, dwell_range, points):
+    """Spectra of H per mode with their components, λ_min and λ̄, and the paper's assumptions.
+
+    Exit 0 when the assumption holds, 2 (after printing the analysis) when it does not.
+    """
+    top = load_topology(topology)
+    analysis = run_analyze(top)
+    doc = report.analysis_document(analysis)
+    text = [report.analysis_text(analysis)]
+    if with_map:
+        lo, hi = dwell_range
+        if top.schedule is None:
+            raise UuvsynthError(f"{topology}: --dwell-map needs a switching set (modes with a schedule)")
+        if not 0 < lo < hi:
+            raise UuvsynthError(f"--dwell-range: need 0 < MIN < MAX, got {lo:g} {hi:g}")
+        check_assumptions(analysis)
+        syn = synthesize(analysis.lambda0, top.design, switching=True)
+        m = dwell_map(analysis, syn.L_s, syn.K_s, np.linspace(lo, hi, points))
+        doc["dwell_map"] = report.dwell_map_document(m)
+        text.append(report.dwell_map_text(m))
+    if as_json:
+        _echo_json(doc)
+    else:
+        click.echo("\n".join(text))
+    check_assumptions(analysis)
+    return 0

@@ -1,0 +1,595 @@
+"""Stage 1 — topology file (SPEC B1) to typed, frozen dataclasses.
+
+Loading is strict: unknown keys are rejected with a "did you mean" hint and every rejection is a
+:class:`~uuvsynth.errors.ConfigError` whose one-line message names the file, the YAML path and what to
+do, e.g. ``topology.yaml: modes.G2.edges[1]: unknown follower 'F7' (followers are F1, F2, F3, F4)``.
+
+This stage checks the file's form only. The paper's graph assumptions (every follower reachable from
+the leader) belong to the graph stages and are checked by :func:`uuvsynth.spectra.check_assumptions`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ConfigError
+
+SCHEMA = "uuvsynth/topology/1"
+N_DOF = 5  # output channels per vehicle: x, y, z, θ, ψ (SPEC A2)
+DOF_NAMES = ("x", "y", "z", "theta", "psi")
+
+OBJECTIVES = ("min-gain", "feasibility")
+FORMULATIONS = ("channel", "full")
+SOLVERS = ("CLARABEL", "SCS")
+ORDERS = ("cyclic", "random")
+MODELS = ("linear", "nonlinear", "both")
+DISTURBANCE_KINDS = ("constant", "step", "sinusoid")
+
+
+# --------------------------------------------------------------------------------------------------
+# Dataclasses handed to the next stages
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One communication graph: undirected follower edges and leader pinning.
+
+    Attributes
+    ----------
+    name : str
+        Mode name as written in the file (``"fixed"`` for the fixed shorthand).
+    edges : tuple of (i, j, a_ij)
+        Undirected edges between 0-based follower indices, ``i < j``, weight ``a_ij > 0``.
+    pins : tuple of (i, b_i)
+        Followers that receive the leader's state, with pinning weight ``b_i > 0``.
+    """
+
+    name: str
+    edges: tuple[tuple[int, int, float], ...]
+    pins: tuple[tuple[int, float], ...]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Switching signal σ(t): a sequence of modes with a dwell time per entry.
+
+    Attributes
+    ----------
+    sequence : tuple of int
+        Indices into :attr:`Topology.modes`, in the order they are visited.
+    dwell : tuple of float
+        Dwell time τ_k of each sequence entry (s).
+    order : {"cyclic", "random"}
+        ``cyclic`` repeats the sequence (exact monodromy certificate, SPEC A7.4); ``random`` draws
+        the next entry uniformly (simulation evidence only, SPEC A7.5).
+    """
+
+    sequence: tuple[int, ...]
+    dwell: tuple[float, ...]
+    order: str = "cyclic"
+
+    @property
+    def period(self) -> float:
+        """Length of one cycle of the sequence (s)."""
+        return float(sum(self.dwell))
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """The ``design:`` section: decay rates, γ, objective and solver settings (SPEC A6)."""
+
+    observer_decay: float = 2.0
+    controller_decay: float = 0.5
+    gamma: float = 1.0
+    paper_strict: bool = False
+    objective: str = "min-gain"
+    formulation: str = "channel"
+    solver: str = "CLARABEL"
+    tolerance: float = 1.0e-9
+
+    @property
+    def alpha_o(self) -> float:
+        """Observer decay rate α_o actually used (1/s); 0 when ``paper_strict``."""
+        return 0.0 if self.paper_strict else self.observer_decay
+
+    @property
+    def alpha_c(self) -> float:
+        """Controller decay rate α_c actually used (1/s); 0 when ``paper_strict``."""
+        return 0.0 if self.paper_strict else self.controller_decay
+
+    @property
+    def margin(self) -> float:
+        """Strictness margin ε of the LMIs: ten times the solver tolerance (SPEC A6)."""
+        return 10.0 * self.tolerance
+
+
+@dataclass(frozen=True)
+class DisturbanceTerm:
+    """One additive term of a custom disturbance profile, in output space (m/s², rad/s²).
+
+    ``constant``: ``value`` for all t; ``step``: ``value`` from ``time`` on; ``sinusoid``:
+    ``value · sin(frequency · t + phase)`` with ``frequency`` in rad/s.
+    ``followers`` restricts the term to some followers (0-based indices); None means all.
+    """
+
+    kind: str
+    value: tuple[float, ...]
+    time: float = 0.0
+    frequency: float = 0.0
+    phase: float = 0.0
+    followers: tuple[int, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """Pass/fail thresholds of ``verify`` (SPEC B4)."""
+
+    e_p: float = 0.05
+    e_v: float = 0.05
+    e_d: float = 0.1
+    baseline_ratio: float = 5.0
+
+
+@dataclass(frozen=True)
+class VerifySettings:
+    """The ``verify:`` section (SPEC B1/B4)."""
+
+    model: str = "both"
+    duration: float = 30.0
+    dt: float = 1.0e-3
+    seed: int = 0
+    baseline: bool = True
+    disturbance: str | tuple[DisturbanceTerm, ...] = "paper"
+    uncertainty: float = 1.0
+    thresholds: Thresholds = field(default_factory=Thresholds)
+
+
+@dataclass(frozen=True)
+class Topology:
+    """A parsed topology file.
+
+    Attributes
+    ----------
+    name : str
+        ``name:`` from the file, or the file's stem.
+    followers : tuple of str
+        Follower names; index ``i`` here is follower ``i + 1`` of the paper.
+    modes : tuple of Mode
+        One mode (fixed topology) or several (switching set).
+    schedule : Schedule or None
+        Switching signal; None for a fixed topology.
+    formation : tuple of tuple of float, shape (N, 5)
+        Offsets r_i in ``[x, y, z, θ, ψ]`` (m, rad); zeros give the paper's consensus.
+    design, verify : DesignSettings, VerifySettings
+    source : str
+        File name used in messages.
+    sha256 : str
+        Hash of the file's bytes (or of the canonical YAML of a mapping parsed directly).
+    """
+
+    name: str
+    followers: tuple[str, ...]
+    modes: tuple[Mode, ...]
+    schedule: Schedule | None
+    formation: tuple[tuple[float, ...], ...]
+    design: DesignSettings
+    verify: VerifySettings
+    source: str
+    sha256: str
+
+    @property
+    def n_followers(self) -> int:
+        return len(self.followers)
+
+    @property
+    def switching(self) -> bool:
+        """True for a switching set (more than one mode)."""
+        return len(self.modes) > 1
+
+    def mode_index(self, name: str) -> int:
+        return [m.name for m in self.modes].index(name)
+
+
+# --------------------------------------------------------------------------------------------------
+# Strict YAML reading
+# --------------------------------------------------------------------------------------------------
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys (PyYAML silently keeps the last one)."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: set = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark
+            )
+        seen.add(key)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def read_yaml(path: str | Path) -> tuple[Any, bytes]:
+    """Read a YAML file strictly; return the document and the raw bytes.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read or is not valid YAML (message has the line number).
+    """
+    label = str(path)
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{label}: file not found") from None
+    except OSError as exc:
+        raise ConfigError(f"{label}: cannot read file ({exc.strerror})") from None
+    try:
+        doc = yaml.load(raw.decode("utf-8"), Loader=_StrictLoader)
+    except UnicodeDecodeError:
+        raise ConfigError(f"{label}: not a UTF-8 text file") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "top level"
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{label}: {where}: invalid YAML ({problem}); fix the syntax") from None
+    return doc, raw
+
+
+class _Reader:
+    """Validation helpers that know the file name and build one-line messages with YAML paths."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, path: str, message: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {path or 'top level'}: {message}")
+
+    def mapping(self, node: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
+        if not isinstance(node, dict):
+            raise self.fail(path, f"expected a mapping, got {_kind(node)}")
+        for key in node:
+            if not isinstance(key, str) or key not in allowed:
+                hint = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+                did = f"; did you mean '{hint[0]}'?" if hint else f" (allowed: {', '.join(allowed)})"
+                raise self.fail(_join(path, str(key)), f"unknown key '{key}'{did}")
+        for key in required:
+            if key not in node:
+                raise self.fail(path, f"missing required key '{key}'")
+        return node
+
+    def number(self, node: Any, path: str, *, minimum: float | None = None, strict: bool = True) -> float:
+        """A finite real; ``minimum`` with ``strict`` means ``> minimum``, else ``>= minimum``."""
+        if isinstance(node, bool) or not isinstance(node, (int, float)):
+            raise self.fail(path, f"expected a number, got {_kind(node)}")
+        value = float(node)
+        if not math.isfinite(value):
+            raise self.fail(path, f"must be finite, got {node}")
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            op = ">" if strict else ">="
+            raise self.fail(path, f"must be {op} {minimum:g}, got {node}")
+        return value
+
+    def boolean(self, node: Any, path: str) -> bool:
+        if not isinstance(node, bool):
+            raise self.fail(path, f"expected true or false, got {_kind(node)}")
+        return node
+
+    def choice(self, node: Any, path: str, choices: tuple[str, ...], *, upper: bool = False) -> str:
+        value = node.upper() if upper and isinstance(node, str) else node
+        if value not in choices:
+            raise self.fail(path, f"must be one of {', '.join(choices)}, got {node!r}")
+        return value
+
+    def sequence(self, node: Any, path: str, *, nonempty: bool = False) -> list:
+        if not isinstance(node, list):
+            raise self.fail(path, f"expected a list, got {_kind(node)}")
+        if nonempty and not node:
+            raise self.fail(path, "must not be empty")
+        return node
+
+    def vector(self, node: Any, path: str, length: int = N_DOF) -> tuple[float, ...]:
+        items = self.sequence(node, path)
+        if len(items) != length:
+            raise self.fail(path, f"expected {length} numbers [x, y, z, theta, psi], got {len(items)}")
+        return tuple(self.number(v, f"{path}[{k}]") for k, v in enumerate(items))
+
+
+def _kind(node: Any) -> str:
+    if node is None:
+        return "nothing (null)"
+    if isinstance(node, bool):
+        return f"a boolean ({node})"
+    if isinstance(node, dict):
+        return "a mapping"
+    if isinstance(node, list):
+        return "a list"
+    if isinstance(node, str):
+        return f"the string {node!r}"
+    return f"{type(node).__name__} {node!r}"
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+# --------------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------------
+
+
+def _followers(r: _Reader, node: Any) -> tuple[str, ...]:
+    if isinstance(node, int) and not isinstance(node, bool):
+        if node < 1:
+            raise r.fail("followers", f"need at least one follower, got {node}")
+        return tuple(str(i) for i in range(1, node + 1))
+    items = r.sequence(node, "followers", nonempty=True)
+    names: list[str] = []
+    for k, item in enumerate(items):
+        if isinstance(item, bool) or not isinstance(item, (str, int)) or str(item).strip() == "":
+            raise r.fail(f"followers[{k}]", f"a follower name must be a non-empty string, got {_kind(item)}")
+        if str(item) in names:
+            raise r.fail(f"followers[{k}]", f"duplicate follower '{item}'; give each follower once")
+        names.append(str(item))
+    return tuple(names)
+
+
+def _follower_ref(r: _Reader, node: Any, path: str, followers: tuple[str, ...]) -> int:
+    if isinstance(node, bool) or not isinstance(node, (str, int)) or str(node) not in followers:
+        shown = ", ".join(followers) if len(followers) <= 12 else f"{followers[0]} … {followers[-1]}"
+        raise r.fail(path, f"unknown follower {node!r} (followers are {shown})")
+    return followers.index(str(node))
+
+
+def _mode(r: _Reader, node: Any, path: str, name: str, followers: tuple[str, ...]) -> Mode:
+    r.mapping(node, path, ("edges", "leader"))
+    edges: dict[tuple[int, int], float] = {}
+    for k, edge in enumerate(r.sequence(node.get("edges", []), _join(path, "edges"))):
+        epath = f"{_join(path, 'edges')}[{k}]"
+        items = r.sequence(edge, epath)
+        if len(items) not in (2, 3):
+            raise r.fail(epath, f"an edge is [a, b] or [a, b, weight], got {len(items)} items")
+        i = _follower_ref(r, items[0], f"{epath}[0]", followers)
+        j = _follower_ref(r, items[1], f"{epath}[1]", followers)
+        if i == j:
+            raise r.fail(epath, f"self-loop on '{followers[i]}'; an edge joins two different followers")
+        w = r.number(items[2], f"{epath}[2]", minimum=0.0) if len(items) == 3 else 1.0
+        key = (min(i, j), max(i, j))
+        if key in edges and edges[key] != w:
+            raise r.fail(
+                epath,
+                f"edge {followers[key[0]]}–{followers[key[1]]} is listed twice with weights "
+                f"{edges[key]:g} and {w:g}; keep one",
+            )
+        edges[key] = w
+    pins: dict[int, float] = {}
+    lpath = _join(path, "leader")
+    leader = node.get("leader", [])
+    if isinstance(leader, dict):
+        for key, w in leader.items():
+            i = _follower_ref(r, key, f"{lpath}.{key}", followers)
+            pins[i] = r.number(w, f"{lpath}.{key}", minimum=0.0)
+    else:
+        for k, item in enumerate(r.sequence(leader, lpath)):
+            i = _follower_ref(r, item, f"{lpath}[{k}]", followers)
+            if i in pins:
+                raise r.fail(f"{lpath}[{k}]", f"follower '{followers[i]}' is pinned twice")
+            pins[i] = 1.0
+    return Mode(
+        name=name,
+        edges=tuple((i, j, w) for (i, j), w in sorted(edges.items())),
+        pins=tuple(sorted(pins.items())),
+    )
+
+
+def _schedule(r: _Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
+    r.mapping(node, "schedule", ("sequence", "dwell", "order"), required=("dwell",))
+    names = [m.name for m in modes]
+    seq_node = node.get("sequence", names)
+    sequence = []
+    for k, item in enumerate(r.sequence(seq_node, "schedule.sequence", nonempty=True)):
+        if str(item) not in names:
+            hint = difflib.get_close_matches(str(item), names, n=1)
+            did = f"; did you mean '{hint[0]}'?" if hint else ""
+            raise r.fail(f"schedule.sequence[{k}]", f"unknown mode {item!r} (modes are {', '.join(names)}){did}")
+        sequence.append(names.index(str(item)))
+    dwell_node = node["dwell"]
+    if isinstance(dwell_node, list):
+        if len(dwell_node) != len(sequence):
+            raise r.fail(
+                "schedule.dwell",
+                f"give one dwell time or one per sequence entry ({len(sequence)}), got {len(dwell_node)}",
+            )
+        dwell = tuple(r.number(v, f"schedule.dwell[{k}]", minimum=0.0) for k, v in enumerate(dwell_node))
+    else:
+        dwell = (r.number(dwell_node, "schedule.dwell", minimum=0.0),) * len(sequence)
+    order = r.choice(node.get("order", "cyclic"), "schedule.order", ORDERS)
+    return Schedule(sequence=tuple(sequence), dwell=dwell, order=order)
+
+
+def _design(r: _Reader, node: Any) -> DesignSettings:
+    d = r.mapping(node, "design", tuple(DesignSettings.__dataclass_fields__))
+    base = DesignSettings()
+    tol = r.number(d.get("tolerance", base.tolerance), "design.tolerance", minimum=0.0)
+    if tol > 1e-3:
+        raise r.fail("design.tolerance", f"must be at most 1e-3 for a meaningful certificate, got {tol:g}")
+    return DesignSettings(
+        observer_decay=r.number(d.get("observer_decay", base.observer_decay), "design.observer_decay", minimum=0.0, strict=False),
+        controller_decay=r.number(d.get("controller_decay", base.controller_decay), "design.controller_decay", minimum=0.0, strict=False),
+        gamma=r.number(d.get("gamma", base.gamma), "design.gamma", minimum=0.0),
+        paper_strict=r.boolean(d.get("paper_strict", base.paper_strict), "design.paper_strict"),
+        objective=r.choice(d.get("objective", base.objective), "design.objective", OBJECTIVES),
+        formulation=r.choice(d.get("formulation", base.formulation), "design.formulation", FORMULATIONS),
+        solver=r.choice(d.get("solver", base.solver), "design.solver", SOLVERS, upper=True),
+        tolerance=tol,
+    )
+
+
+def _disturbance(r: _Reader, node: Any, followers: tuple[str, ...]) -> str | tuple[DisturbanceTerm, ...]:
+    path = "verify.disturbance"
+    if isinstance(node, str):
+        return r.choice(node, path, ("paper", "none"))
+    terms = []
+    for k, item in enumerate(r.sequence(node, path, nonempty=True)):
+        tpath = f"{path}[{k}]"
+        t = r.mapping(item, tpath, ("type", "value", "time", "frequency", "phase", "followers"), required=("type", "value"))
+        kind = r.choice(t["type"], f"{tpath}.type", DISTURBANCE_KINDS)
+        allowed = {"constant": set(), "step": {"time"}, "sinusoid": {"frequency", "phase"}}[kind]
+        for key in ("time", "frequency", "phase"):
+            if key in t and key not in allowed:
+                raise r.fail(f"{tpath}.{key}", f"'{key}' does not apply to a {kind} term")
+        sel = None
+        if "followers" in t:
+            refs = r.sequence(t["followers"], f"{tpath}.followers", nonempty=True)
+            sel = tuple(_follower_ref(r, f, f"{tpath}.followers[{j}]", followers) for j, f in enumerate(refs))
+        terms.append(
+            DisturbanceTerm(
+                kind=kind,
+                value=r.vector(t["value"], f"{tpath}.value"),
+                time=r.number(t.get("time", 0.0), f"{tpath}.time", minimum=0.0, strict=False),
+                frequency=r.number(t.get("frequency", 0.0), f"{tpath}.frequency", minimum=0.0, strict=False),
+                phase=r.number(t.get("phase", 0.0), f"{tpath}.phase"),
+                followers=sel,
+            )
+        )
+    return tuple(terms)
+
+
+def _verify(r: _Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings:
+    v = r.mapping(node, "verify", tuple(VerifySettings.__dataclass_fields__))
+    base = VerifySettings()
+    duration = r.number(v.get("duration", base.duration), "verify.duration", minimum=0.0)
+    dt = r.number(v.get("dt", base.dt), "verify.dt", minimum=0.0)
+    if dt > duration:
+        raise r.fail("verify.dt", f"time step {dt:g} s is longer than the duration {duration:g} s")
+    seed = v.get("seed", base.seed)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise r.fail("verify.seed", f"expected a non-negative integer, got {_kind(seed)}")
+    th = r.mapping(v.get("thresholds", {}), "verify.thresholds", tuple(Thresholds.__dataclass_fields__))
+    thresholds = Thresholds(
+        **{k: r.number(val, f"verify.thresholds.{k}", minimum=0.0) for k, val in th.items()}
+    )
+    return VerifySettings(
+        model=r.choice(v.get("model", base.model), "verify.model", MODELS),
+        duration=duration,
+        dt=dt,
+        seed=seed,
+        baseline=r.boolean(v.get("baseline", base.baseline), "verify.baseline"),
+        disturbance=_disturbance(r, v.get("disturbance", base.disturbance), followers),
+        uncertainty=r.number(v.get("uncertainty", base.uncertainty), "verify.uncertainty", minimum=0.0),
+        thresholds=thresholds,
+    )
+
+
+_TOP_KEYS = ("schema", "name", "followers", "edges", "leader", "modes", "schedule", "formation", "design", "verify")
+
+
+def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = None) -> Topology:
+    """Validate a loaded YAML document (SPEC B1) and build a :class:`Topology`.
+
+    Parameters
+    ----------
+    doc : Any
+        The document, normally a mapping from ``yaml.safe_load``.
+    source : str
+        Name used in error messages (the file name).
+    sha256 : str, optional
+        Hash of the file's bytes; computed from the canonical YAML of ``doc`` when omitted.
+
+    Raises
+    ------
+    ConfigError
+        Any violation of the schema, with the YAML path.
+    """
+    r = _Reader(source)
+    top = r.mapping(doc, "", _TOP_KEYS, required=("followers",))
+    if "schema" in top and top["schema"] != SCHEMA:
+        raise r.fail("schema", f"unsupported schema {top['schema']!r}; this version reads {SCHEMA!r}")
+    followers = _followers(r, top["followers"])
+
+    if "modes" in top:
+        for key in ("edges", "leader"):
+            if key in top:
+                raise r.fail(key, f"'{key}' at top level is the fixed shorthand; with 'modes' put it inside a mode")
+        mode_nodes = top["modes"]
+        if not isinstance(mode_nodes, dict) or not mode_nodes:
+            raise r.fail("modes", "expected a non-empty mapping of mode name to {edges, leader}")
+        modes = tuple(_mode(r, node, f"modes.{name}", str(name), followers) for name, node in mode_nodes.items())
+    elif "edges" in top or "leader" in top:
+        modes = (_mode(r, {k: top[k] for k in ("edges", "leader") if k in top}, "", "fixed", followers),)
+    else:
+        raise r.fail("", "no graph: give 'edges' and 'leader' (fixed topology) or 'modes' (switching set)")
+
+    schedule = None
+    if len(modes) > 1:
+        if "schedule" not in top:
+            raise r.fail("schedule", f"a switching set of {len(modes)} modes needs a schedule (sequence, dwell)")
+        schedule = _schedule(r, top["schedule"], modes)
+    elif "schedule" in top:
+        raise r.fail("schedule", "a schedule needs at least two modes; remove it for a fixed topology")
+
+    formation = [[0.0] * N_DOF for _ in followers]
+    offsets = top.get("formation", {})
+    if not isinstance(offsets, dict):
+        raise r.fail("formation", f"expected a mapping of follower to [x, y, z, theta, psi], got {_kind(offsets)}")
+    for key, vec in offsets.items():
+        i = _follower_ref(r, key, f"formation.{key}", followers)
+        formation[i] = list(r.vector(vec, f"formation.{key}"))
+
+    name = top.get("name", Path(source).stem)
+    if not isinstance(name, str) or not name:
+        raise r.fail("name", f"expected a non-empty string, got {_kind(name)}")
+    if sha256 is None:
+        sha256 = hashlib.sha256(yaml.safe_dump(doc, sort_keys=True).encode()).hexdigest()
+    return Topology(
+        name=name,
+        followers=followers,
+        modes=modes,
+        schedule=schedule,
+        formation=tuple(tuple(row) for row in formation),
+        design=_design(r, top.get("design", {})),
+        verify=_verify(r, top.get("verify", {}), followers),
+        source=source,
+        sha256=sha256,
+    )
+
+
+def load_topology(path: str | Path) -> Topology:
+    """Read and validate a topology file (SPEC B1).
+
+    The graph assumptions are not checked here; see :func:`uuvsynth.spectra.check_assumptions`
+    (or use :func:`uuvsynth.load`, which does both).
+    """
+    doc, raw = read_yaml(path)
+    return parse_topology(doc, source=str(path), sha256=hashlib.sha256(raw).hexdigest())
+
+
+def override_design(settings: DesignSettings, source: str = "command line", **values: Any) -> DesignSettings:
+    """Replace fields of a :class:`DesignSettings`, validated like the file's ``design:`` section.
+
+    ``None`` values are ignored, so CLI options that were not given leave the file's values.
+    """
+    given = {k: v for k, v in values.items() if v is not None}
+    merged = {**{k: getattr(settings, k) for k in DesignSettings.__dataclass_fields__}, **given}
+    r = _Reader(source)
+    try:
+        return _design(r, merged)
+    except ConfigError as exc:
+        # Name the option the user typed rather than a YAML path they did not write.
+        msg = str(exc)
+        for key in given:
+            msg = msg.replace(f"design.{key}", "--" + key.replace("_", "-"))
+        raise ConfigError(msg) from None

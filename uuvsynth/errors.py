@@ -1,0 +1,42 @@
+"""Exceptions, one per way a run can go wrong, each with the CLI exit code of SPEC B3."""
+
+from __future__ import annotations
+
+
+class UuvsynthError(Exception):
+    """Base class: every error uuvsynth raises on purpose.
+
+    The message is one line meant for the user; ``exit_code`` is the code of SPEC B3.
+    """
+
+    exit_code = 2
+
+
+class ConfigError(UuvsynthError):
+    """The topology or gains file is malformed, or a CLI option is out of range (exit 2)."""
+
+    exit_code = 2
+
+
+class TopologyError(UuvsynthError):
+    """The graph violates an assumption of the paper (Assumption 2 or 3) (exit 2)."""
+
+    exit_code = 2
+
+
+class InfeasibleError(UuvsynthError):
+    """The solver proved an LMI infeasible (exit 3)."""
+
+    exit_code = 3
+
+
+class SolverError(UuvsynthError):
+    """The solver failed, or its inaccurate answer did not pass the independent check (exit 3)."""
+
+    exit_code = 3
+
+
+class SimulationError(UuvsynthError):
+    """A closed-loop simulation broke down: pitch singularity or a non-finite state (exit 4)."""
+
+    exit_code = 4
