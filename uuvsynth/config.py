@@ -260,7 +260,8 @@ class _Reader:
 
     def mapping(self, node: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
         if not isinstance(node, dict):
-            raise self.fail(path, f"expected a mapping, got {_kind(node)}")
+            what = " (a topology file starts with 'followers:')" if not path else ""
+            raise self.fail(path, f"expected a mapping{what}, got {_kind(node)}")
         for key in node:
             if not isinstance(key, str) or key not in allowed:
                 hint = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)

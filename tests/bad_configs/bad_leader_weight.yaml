@@ -1,0 +1,4 @@
+# expect: leader.F1
+followers: [F1, F2, F3, F4]
+edges: [[F1, F2], [F2, F3], [F3, F4]]
+leader: {F1: -2}

@@ -1,0 +1,4 @@
+# expect: followers
+followers: []
+edges: []
+leader: []

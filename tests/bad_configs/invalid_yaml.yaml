@@ -1,0 +1,3 @@
+# expect: line 3
+followers: [F1, F2
+edges: [[F1, F2]]

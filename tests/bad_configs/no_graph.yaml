@@ -1,0 +1,2 @@
+# expect: top level
+followers: [F1, F2, F3, F4]

@@ -1,0 +1,5 @@
+# expect: design.observer_decy
+followers: [F1, F2, F3, F4]
+edges: [[F1, F2], [F2, F3], [F3, F4]]
+leader: [F1]
+design: {observer_decy: 1}

@@ -1,0 +1,6 @@
+# expect: modes.G2.edges[1]
+followers: [F1, F2, F3, F4]
+modes:
+  G1: {edges: [[F1, F2], [F2, F3], [F3, F4]], leader: [F1]}
+  G2: {edges: [[F1, F2], [F2, F7]], leader: [F1]}
+schedule: {dwell: 0.5}

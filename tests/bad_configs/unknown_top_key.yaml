@@ -1,0 +1,4 @@
+# expect: follwers
+follwers: [F1, F2]
+edges: [[F1, F2]]
+leader: [F1]

@@ -1,0 +1,4 @@
+# expect: followers
+followers: 0
+edges: []
+leader: []
