@@ -25,7 +25,7 @@ from .certificate import Certificate, Design, DwellMap
 from .config import Topology, read_yaml
 from .errors import ConfigError
 from .spectra import Analysis
-from .synthesis import LmiResult, lift
+from .synthesis import Gains, LmiResult, lift
 
 GAINS_SCHEMA = "uuvsynth/gains/1"
 
@@ -184,20 +184,14 @@ class GainsFile:
 
     Attributes
     ----------
-    L_s : ndarray, shape (3,)
-    K_s : ndarray, shape (2,)
-    baseline_K_s : ndarray, shape (2,)
+    gains : Gains
     certified : bool
-    sha256 : str
-        Hash of the topology file the gains were designed for.
+        The certificate's verdict recorded in the file.
     source : str
     """
 
-    L_s: np.ndarray
-    K_s: np.ndarray
-    baseline_K_s: np.ndarray
+    gains: Gains
     certified: bool
-    sha256: str
     source: str
 
 
@@ -234,7 +228,7 @@ def load_gains(path: str | Path, topology: Topology) -> GainsFile:
     shapes = [(3,), (2,), (2,)]
     if any(a.shape != s or not np.all(np.isfinite(a)) for a, s in zip(arrays, shapes)):
         raise ConfigError(f"{src}: observer.L_s / controller.K_s: expected 3 and 2 finite numbers")
-    return GainsFile(*arrays, bool(get("certificate", "certified")), topology.sha256, src)
+    return GainsFile(Gains(*arrays), bool(get("certificate", "certified")), src)
 
 
 # --------------------------------------------------------------------------------------------------

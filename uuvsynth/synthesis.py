@@ -89,6 +89,22 @@ class LmiResult:
 
 
 @dataclass(frozen=True)
+class Gains:
+    """The numbers a fleet runs with: channel gains of the DESO (55), the law (57) and the law (101).
+
+    Attributes
+    ----------
+    L_s : ndarray, shape (3,)
+    K_s : ndarray, shape (2,)
+    baseline_K_s : ndarray, shape (2,)
+    """
+
+    L_s: np.ndarray
+    K_s: np.ndarray
+    baseline_K_s: np.ndarray
+
+
+@dataclass(frozen=True)
 class Synthesis:
     """Gains of the DESO (55) and the consensus law (57), from the two LMIs.
 
@@ -122,6 +138,10 @@ class Synthesis:
     def baseline_K_s(self) -> np.ndarray:
         """Gain of the comparison law (101): (102) is the same inequality as (63), so the same K."""
         return self.K_s
+
+    @property
+    def gains(self) -> Gains:
+        return Gains(self.L_s, self.K_s, self.baseline_K_s)
 
 
 # --------------------------------------------------------------------------------------------------
