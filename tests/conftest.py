@@ -12,6 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 EXAMPLES = ROOT / "examples"
 BAD = Path(__file__).resolve().parent / "bad_configs"
+DATA = Path(__file__).resolve().parent / "data"
 
 # A74: jointly connected (leader → 1 in A, 1–2 in B), no mode connected on its own.
 TWO_MODE_COUNTEREXAMPLE = {

@@ -21,11 +21,12 @@ import numpy as np
 from . import report
 from .certificate import design as run_design
 from .certificate import dwell_map
-from .config import FORMULATIONS, OBJECTIVES, SOLVERS, load_topology, override_design
+from .config import FORMULATIONS, MODELS, OBJECTIVES, SOLVERS, load_topology, override_design, override_verify
 from .errors import UuvsynthError
 from .spectra import analyze as run_analyze
 from .spectra import check_assumptions
 from .synthesis import synthesize
+from .verify import verify as run_verify
 
 EXIT_INTERNAL = 70  # not in SPEC B3: a bug in uuvsynth, never a property of the input
 
@@ -187,3 +188,89 @@ def analyze(topology, as_json, with_map, dwell_range, points):
         click.echo("\n".join(text))
     check_assumptions(analysis)
     return 0
+
+
+class _ProgressBar:
+    """Progress of a long simulation on stderr: only on a terminal, only once a run passes 2 s."""
+
+    DELAY = 2.0
+
+    def __init__(self, label: str):
+        self.label = label
+        self.start = time.perf_counter()
+        self.shown = False
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.tty or time.perf_counter() - self.start < self.DELAY:
+            return
+        filled = int(30 * fraction)
+        click.echo(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:3.0f}%", err=True, nl=False)
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            click.echo(err=True)
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth verify configs/paper_switching.yaml
+  uuvsynth verify configs/paper_switching.yaml --gains paper_switching.gains.yaml --plots plots/
+  uuvsynth verify configs/ring8.yaml --model linear --duration 10 --json
+  uuvsynth verify configs/paper_fixed.yaml --uncertainty 3 --no-baseline --save run.npz""")
+@click.argument("topology", type=click.Path(dir_okay=False))
+@click.option("--gains", "gains_path", type=click.Path(dir_okay=False),
+              help="Gains file from `uuvsynth design` (refused if designed for another topology file). "
+                   "Default: design the gains now.")
+@click.option("--model", type=click.Choice(MODELS), help="Plant: double integrator, 5-DOF vehicle, or both.")
+@click.option("--duration", type=float, help="Simulated time (s).")
+@click.option("--dt", type=float, help="RK4 time step (s); dwell times and disturbance steps must be multiples.")
+@click.option("--seed", type=int, help="Seed of the initial positions and of random-order schedules.")
+@click.option("--uncertainty", type=float, help="True C, D, g of the vehicle = factor × nominal.")
+@click.option("--no-baseline", is_flag=True, help="Skip the comparison law (101).")
+@click.option("--plots", "plots_dir", type=click.Path(file_okay=False), help="Write the PNG figures here (plot extra).")
+@click.option("--save", type=click.Path(dir_okay=False), help="Write every trajectory to this NPZ file.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
+@_guarded
+def verify(topology, gains_path, model, duration, dt, seed, uncertainty, no_baseline, plots_dir, save, as_json):
+    """Simulate the fleet in closed loop and check the metrics against the thresholds.
+
+    Exit 0 when every check passes, 1 when one fails, 4 when a simulation breaks down.
+    """
+    top = load_topology(topology)
+    settings = override_verify(top.verify, model=model, duration=duration, dt=dt, seed=seed,
+                               uncertainty=uncertainty, baseline=False if no_baseline else None)
+    analysis = run_analyze(top)
+    check_assumptions(analysis)
+    if gains_path:
+        loaded = report.load_gains(gains_path, top)
+        gains, certified, source = loaded.gains, loaded.certified, f"from {gains_path}"
+    else:
+        d = run_design(top)
+        gains, certified, source = d.synthesis.gains, d.certificate.certified, "designed from the topology"
+    if plots_dir:
+        from .plots import _pyplot
+
+        _pyplot()  # fail on a missing matplotlib before a long simulation, not after
+    bar = _ProgressBar("simulating")
+    try:
+        v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar)
+    finally:
+        bar.close()
+    if save:
+        report.write_atomic(save, report.trajectories_npz(v, top))
+    if plots_dir:
+        from .plots import write_plots
+
+        m = None
+        if top.schedule is not None:
+            hi = max(4.0, 2 * max(top.schedule.dwell))
+            m = dwell_map(analysis, gains.L_s, gains.K_s, np.linspace(0.02, hi, 200))
+        paths = write_plots(v, top, plots_dir, m)
+        click.echo(f"wrote {len(paths)} figures to {plots_dir}", err=True)
+    if as_json:
+        _echo_json(report.verification_document(v, source, certified))
+    else:
+        click.echo(report.verification_text(v, top, source, certified))
+    return v.exit_code

@@ -13,7 +13,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -474,8 +474,6 @@ def _verify(r: _Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings
     base = VerifySettings()
     duration = r.number(v.get("duration", base.duration), "verify.duration", minimum=0.0)
     dt = r.number(v.get("dt", base.dt), "verify.dt", minimum=0.0)
-    if dt > duration:
-        raise r.fail("verify.dt", f"time step {dt:g} s is longer than the duration {duration:g} s")
     seed = v.get("seed", base.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise r.fail("verify.seed", f"expected a non-negative integer, got {_kind(seed)}")
@@ -483,7 +481,7 @@ def _verify(r: _Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings
     thresholds = Thresholds(
         **{k: r.number(val, f"verify.thresholds.{k}", minimum=0.0) for k, val in th.items()}
     )
-    return VerifySettings(
+    return _check_verify(r, VerifySettings(
         model=r.choice(v.get("model", base.model), "verify.model", MODELS),
         duration=duration,
         dt=dt,
@@ -492,7 +490,13 @@ def _verify(r: _Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings
         disturbance=_disturbance(r, v.get("disturbance", base.disturbance), followers),
         uncertainty=r.number(v.get("uncertainty", base.uncertainty), "verify.uncertainty", minimum=0.0),
         thresholds=thresholds,
-    )
+    ))
+
+
+def _check_verify(r: _Reader, v: VerifySettings) -> VerifySettings:
+    if v.dt > v.duration:
+        raise r.fail("verify.dt", f"time step {v.dt:g} s is longer than the duration {v.duration:g} s")
+    return v
 
 
 _TOP_KEYS = ("schema", "name", "followers", "edges", "leader", "modes", "schedule", "formation", "design", "verify")
@@ -578,19 +582,31 @@ def load_topology(path: str | Path) -> Topology:
     return parse_topology(doc, source=str(path), sha256=hashlib.sha256(raw).hexdigest())
 
 
+def _override(settings, parse, section: str, source: str, values: dict[str, Any]):
+    """Replace the given (non-None) fields of a settings dataclass, validated like the file's section."""
+    given = {k: v for k, v in values.items() if v is not None}
+    r = _Reader(source)
+    try:
+        parsed = parse(r, given)
+        merged = replace(settings, **{k: getattr(parsed, k) for k in given})
+        return _check_verify(r, merged) if isinstance(merged, VerifySettings) else merged
+    except ConfigError as exc:
+        # Name the option the user typed rather than a YAML path they did not write.
+        msg = str(exc)
+        for key in given:
+            msg = msg.replace(f"{section}.{key}", "--" + key.replace("_", "-"))
+        raise ConfigError(msg) from None
+
+
 def override_design(settings: DesignSettings, source: str = "command line", **values: Any) -> DesignSettings:
     """Replace fields of a :class:`DesignSettings`, validated like the file's ``design:`` section.
 
     ``None`` values are ignored, so CLI options that were not given leave the file's values.
     """
-    given = {k: v for k, v in values.items() if v is not None}
-    merged = {**{k: getattr(settings, k) for k in DesignSettings.__dataclass_fields__}, **given}
-    r = _Reader(source)
-    try:
-        return _design(r, merged)
-    except ConfigError as exc:
-        # Name the option the user typed rather than a YAML path they did not write.
-        msg = str(exc)
-        for key in given:
-            msg = msg.replace(f"design.{key}", "--" + key.replace("_", "-"))
-        raise ConfigError(msg) from None
+    return _override(settings, _design, "design", source, values)
+
+
+def override_verify(settings: VerifySettings, source: str = "command line", **values: Any) -> VerifySettings:
+    """Replace scalar fields of a :class:`VerifySettings` (model, duration, dt, seed, baseline,
+    uncertainty), validated like the file's ``verify:`` section; ``None`` values are ignored."""
+    return _override(settings, lambda r, given: _verify(r, given, ()), "verify", source, values)

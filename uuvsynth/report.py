@@ -8,6 +8,7 @@ leaves a partial file behind.
 from __future__ import annotations
 
 import importlib.metadata
+import io
 import json
 import math
 import os
@@ -26,6 +27,7 @@ from .config import Topology, read_yaml
 from .errors import ConfigError
 from .spectra import Analysis
 from .synthesis import Gains, LmiResult, lift
+from .verify import RunMetrics, Verification
 
 GAINS_SCHEMA = "uuvsynth/gains/1"
 
@@ -370,3 +372,90 @@ class Report:
             elif o.exit_code > 1:
                 ET.SubElement(case, "error", message=f"exit code {o.exit_code}").text = "\n".join(o.reasons)
         return ET.tostring(suite, encoding="utf-8", xml_declaration=True) + b"\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# Verification
+# --------------------------------------------------------------------------------------------------
+
+
+def _metrics_document(m: RunMetrics) -> dict:
+    doc = {"e_p": m.e_p, "e_v": m.e_v, "e_d": m.e_d, "settling_time": m.settling_time,
+           "peak_u": m.peak_u, "min_distance": m.min_distance}
+    if m.e_d is None:
+        del doc["e_d"]
+    if m.peak_tau is not None:
+        doc["peak_tau"] = list(m.peak_tau)
+    return doc
+
+
+def verification_document(v: Verification, gains_source: str, certified: bool) -> dict:
+    """``verify --json`` (SPEC B4)."""
+    models = {}
+    for r in v.models:
+        entry = {"deso": _metrics_document(r.deso)}
+        if r.baseline is not None:
+            entry["baseline"] = _metrics_document(r.baseline)
+            entry["baseline_ratio"] = r.baseline_ratio
+        models[r.model] = entry
+    th = v.thresholds
+    s = v.settings
+    return plain({
+        "passed": v.passed,
+        "failures": list(v.failures),
+        "thresholds": {"e_p": th.e_p, "e_v": th.e_v, "e_d": th.e_d, "baseline_ratio": th.baseline_ratio},
+        "models": models,
+        "evidence": v.evidence,
+        "gains": {"source": gains_source, "certified": certified},
+        "run": {"duration": s.duration, "dt": s.dt, "seed": s.seed, "uncertainty": s.uncertainty,
+                "disturbance": s.disturbance if isinstance(s.disturbance, str) else "custom"},
+    })
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    return "—" if x is None else (f"{x:.{digits}g}" if math.isfinite(x) else "inf")
+
+
+def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool) -> str:
+    th = v.thresholds
+    s = v.settings
+    lines = [
+        describe_topology(topology),
+        f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
+        f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
+        f"{s.disturbance if isinstance(s.disturbance, str) else 'custom'}, uncertainty ×{s.uncertainty:g}",
+        f"  evidence: {v.evidence}",
+        f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>9s}{'settle (s)':>12s}{'peak |u|':>10s}{'min dist (m)':>14s}",
+        f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>9s}",
+    ]
+    for r in v.models:
+        for law, m in (("DESO (57)", r.deso), ("baseline (101)", r.baseline)):
+            if m is None:
+                continue
+            lines.append(f"  {r.model + ' ' + law:26s}{_fmt(m.e_p):>10s}{_fmt(m.e_v):>11s}{_fmt(m.e_d):>9s}"
+                         f"{_fmt(m.settling_time):>12s}{_fmt(m.peak_u):>10s}{_fmt(m.min_distance):>14s}")
+        if r.baseline_ratio is not None:
+            lines.append(f"  {r.model + ' baseline ratio':26s}{_fmt(r.baseline_ratio, 3):>10s}  (≥ {th.baseline_ratio:g})")
+        if r.deso.peak_tau is not None:
+            lines.append(f"  {r.model + ' peak |τ|':26s}" + ", ".join(_fmt(x) for x in r.deso.peak_tau)
+                         + "  (N, N, N, N m, N m)")
+    lines += [f"  failed: {f}" for f in v.failures]
+    lines.append("PASSED" if v.passed else "FAILED")
+    return "\n".join(lines)
+
+
+def trajectories_npz(v: Verification, topology: Topology) -> bytes:
+    """``verify --save``: every recorded array, keyed ``{model}_{law}_{name}``, plus names."""
+    arrays: dict[str, np.ndarray] = {
+        "followers": np.array(topology.followers),
+        "mode_names": np.array([m.name for m in topology.modes]),
+    }
+    for tr in v.trajectories:
+        key = f"{tr.model}_{tr.law}"
+        for name in ("t", "mode", "p", "v", "d", "u", "x_hat", "nu", "tau", "p0", "v0", "offsets"):
+            value = getattr(tr, name)
+            if value is not None:
+                arrays[f"{key}_{name}"] = value
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()

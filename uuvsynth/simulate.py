@@ -363,11 +363,15 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
     def where(i: int) -> str:
         return f"{runs[i // n].label}, follower {topology.followers[i % n]}"
 
-    def record(j: int, k: int) -> None:
-        t = k * dt
+    def check_finite(k: int) -> None:
         if not np.all(np.isfinite(X)):
             i = int(np.flatnonzero(~np.isfinite(X).all(axis=(1, 2)))[0])
-            raise SimulationError(f"{where(i)}: the state became non-finite at t = {t:.3f} s (the closed loop diverged)")
+            raise SimulationError(f"{where(i)}: the state became non-finite at t = {k * dt:.3f} s "
+                                  "(the closed loop diverged)")
+
+    def record(j: int, k: int) -> None:
+        t = k * dt
+        check_finite(k)
         dX, v, u, tau = loop.rates(t, t, X, modes[min(k, n_steps - 1)], full=True)
         rec["p"][j], rec["v"][j], rec["u"][j], rec["nu"][j] = X[:, :, 0], v, u, X[:, :, 1]
         rec["tau"][j] = 0.0 if tau is None else tau
@@ -380,8 +384,9 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
 
     def check_pitch(k: int) -> None:
         c = np.abs(np.cos(X[nonlinear_rows, 3, 0]))
-        if not c.min() >= COS_THETA_MIN:  # also catches NaN
-            i = int(nonlinear_rows[np.argmin(np.nan_to_num(c, nan=-1.0))])
+        if not c.min() >= COS_THETA_MIN:  # also true for NaN: tell divergence from the singularity
+            check_finite(k)
+            i = int(nonlinear_rows[np.argmin(c)])
             raise SimulationError(
                 f"{where(i)}: pitch reached {np.degrees(X[i, 3, 0]):.1f}° at t = {k * dt:.3f} s "
                 f"(|cos θ| < {COS_THETA_MIN}): the feedback linearisation is singular at ±90°; "
@@ -390,22 +395,24 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
 
     h, next_sample = dt, 0
     report_every = max(1, n_steps // 100)
-    for k in range(n_steps + 1):
-        if k == samples[next_sample]:
-            record(next_sample, k)
-            next_sample += 1
-        if k == n_steps:
-            break
-        t, mode = k * h, modes[k]
-        k1 = loop.rates(t, t, X, mode)
-        k2 = loop.rates(t + h / 2, t, X + (h / 2) * k1, mode)
-        k3 = loop.rates(t + h / 2, t, X + (h / 2) * k2, mode)
-        k4 = loop.rates(t + h, t, X + h * k3, mode)
-        X = X + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-        if nonlinear_rows.size:
-            check_pitch(k + 1)
-        if progress is not None and (k + 1) % report_every == 0:
-            progress((k + 1) / n_steps)
+    # A diverging run overflows; that is detected and reported, so NumPy need not warn about it.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(n_steps + 1):
+            if k == samples[next_sample]:
+                record(next_sample, k)
+                next_sample += 1
+            if k == n_steps:
+                break
+            t, mode = k * h, modes[k]
+            k1 = loop.rates(t, t, X, mode)
+            k2 = loop.rates(t + h / 2, t, X + (h / 2) * k1, mode)
+            k3 = loop.rates(t + h / 2, t, X + (h / 2) * k2, mode)
+            k4 = loop.rates(t + h, t, X + h * k3, mode)
+            X = X + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+            if nonlinear_rows.size:
+                check_pitch(k + 1)
+            if progress is not None and (k + 1) % report_every == 0:
+                progress((k + 1) / n_steps)
 
     t_rec = samples * dt
     out = []

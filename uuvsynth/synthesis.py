@@ -40,6 +40,9 @@ A_0s = np.array([[0.0, 1.0], [0.0, 0.0]])
 B_0s = np.array([[0.0], [1.0]])
 
 
+SMALL_LAMBDA0 = 1e-3  # below this an infeasible LMI is blamed on the graph, not only on the decay rates
+
+
 def lift(M: np.ndarray, channels: int = N_DOF) -> np.ndarray:
     """Channel matrix to the full vehicle: ``M ⊗ I_5`` (state order [p(5); v(5); d(5)])."""
     return np.kron(M, np.eye(channels))
@@ -224,7 +227,10 @@ def _solve_once(lmi: _LmiProblem, what: str, A: np.ndarray, D: np.ndarray, c: fl
         ) from None
     status = lmi.problem.status
     if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        raise InfeasibleError(f"{what}: infeasible ({status}); lower the decay rate or gamma")
+        hint = "lower the decay rate or gamma"
+        if lambda0 < SMALL_LAMBDA0:  # the gains needed grow without bound as λ0 → 0
+            hint = (f"λ0 is very small (long chains from the leader): pin more followers, add edges, or {hint}")
+        raise InfeasibleError(f"{what}: infeasible ({status}); {hint}")
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or lmi.Y.value is None:
         raise SolverError(f"{what}: solver status '{status}'; try a smaller decay rate or the other solver")
     return lmi.Y.value / np.outer(D, D)

@@ -1,0 +1,104 @@
+"""`uuvsynth verify` through CliRunner: exit codes 0/1/2/4, documents, gains files, outputs."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from conftest import CONFIGS, DATA
+from uuvsynth.cli import main
+
+SHORT = str(DATA / "short_fixed.yaml")
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_verify_json_document():
+    r = run("verify", SHORT, "--json")
+    assert r.exit_code == 0, r.stdout + r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["passed"] is True and doc["failures"] == []
+    assert doc["thresholds"] == {"e_p": 0.05, "e_v": 0.05, "e_d": 0.1, "baseline_ratio": 5}
+    assert set(doc["models"]) == {"linear", "nonlinear"}
+    lin, non = doc["models"]["linear"], doc["models"]["nonlinear"]
+    assert set(lin["deso"]) == {"e_p", "e_v", "e_d", "settling_time", "peak_u", "min_distance"}
+    assert set(lin) == {"deso", "baseline", "baseline_ratio"} and lin["baseline_ratio"] >= 5
+    assert len(non["deso"]["peak_tau"]) == 5
+    assert doc["gains"] == {"source": "designed from the topology", "certified": True}
+
+
+def test_verify_text_and_no_baseline():
+    r = run("verify", SHORT, "--model", "linear", "--no-baseline")
+    assert r.exit_code == 0
+    assert r.stdout.strip().endswith("PASSED") and "baseline" not in r.stdout.split("evidence")[1]
+
+
+def test_verify_with_a_gains_file_and_a_foreign_one(tmp_path):
+    gains = tmp_path / "g.yaml"
+    assert run("design", SHORT, "-o", gains).exit_code == 0
+    r = run("verify", SHORT, "--gains", gains, "--model", "linear", "--json")
+    assert r.exit_code == 0 and json.loads(r.stdout)["gains"]["source"] == f"from {gains}"
+    other = tmp_path / "other.yaml"
+    assert run("design", CONFIGS / "paper_fixed.yaml", "-o", other).exit_code == 0
+    r = run("verify", SHORT, "--gains", other, "--model", "linear")
+    assert r.exit_code == 2
+    assert "topology.sha256: the gains were designed for another version of the topology" in r.stderr
+    r = run("verify", SHORT, "--gains", tmp_path / "missing.yaml")
+    assert r.exit_code == 2 and "file not found" in r.stderr
+
+
+def test_failed_check_is_exit_1():
+    r = run("verify", SHORT, "--model", "nonlinear", "--uncertainty", "10", "--no-baseline")
+    assert r.exit_code == 1
+    assert "failed: nonlinear: DESO e_p" in r.stdout and r.stdout.strip().endswith("FAILED")
+
+
+def test_pitch_singularity_is_exit_4_and_writes_nothing(tmp_path):
+    out = tmp_path / "run.npz"
+    r = run("verify", DATA / "pitch_singularity.yaml", "--save", out)
+    assert r.exit_code == 4
+    assert "pitch reached" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_bad_options_are_exit_2():
+    r = run("verify", CONFIGS / "paper_switching.yaml", "--dt", "0.3", "--model", "linear")
+    assert r.exit_code == 2 and "not a whole number of time steps" in r.stderr
+    r = run("verify", SHORT, "--duration", "-1")
+    assert r.exit_code == 2 and r.stderr.strip() == "uuvsynth: error: command line: --duration: must be > 0, got -1.0"
+    r = run("verify", CONFIGS / "example1.yaml")
+    assert r.exit_code == 2 and "not reachable" in r.stderr
+
+
+def test_save_writes_every_trajectory(tmp_path):
+    out = tmp_path / "run.npz"
+    r = run("verify", SHORT, "--model", "linear", "--duration", "1", "--save", out)
+    assert r.exit_code in (0, 1)  # a 1 s run need not meet the thresholds; the file is the point
+    with np.load(out) as z:
+        assert {"linear_deso_t", "linear_deso_x_hat", "linear_baseline_p", "followers", "mode_names"} <= set(z.files)
+        assert z["linear_deso_p"].shape == (z["linear_deso_t"].size, 4, 5)
+        assert "linear_baseline_x_hat" not in z.files
+
+
+def test_plots_are_written(tmp_path):
+    pytest.importorskip("matplotlib", reason="the plot extra is not installed")
+    out = tmp_path / "plots"
+    r = run("verify", CONFIGS / "paper_switching.yaml", "--duration", "2", "--plots", out)
+    assert r.exit_code in (0, 1)
+    names = {p.name for p in out.iterdir()}
+    assert {"linear_positions.png", "nonlinear_velocities.png", "nonlinear_disturbance_F1.png",
+            "tracking_error.png", "modes.png", "dwell_map.png"} <= names
+    assert all((out / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
+
+
+def test_plots_without_matplotlib_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import fails as if not installed
+    r = run("verify", SHORT, "--plots", tmp_path / "p")
+    assert r.exit_code == 2
+    assert r.stderr.strip() == "uuvsynth: error: --plots needs matplotlib: pip install 'uuvsynth[plot]'"

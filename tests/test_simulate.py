@@ -1,0 +1,164 @@
+"""Fleet simulator: against the exact error dynamics (59)/(61), batching, schedules, inputs."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from conftest import CONFIGS
+from uuvsynth.certificate import design
+from uuvsynth.config import DisturbanceTerm, VerifySettings, load_topology, parse_topology
+from uuvsynth.errors import ConfigError
+from uuvsynth.simulate import (
+    LEADER_P0, LEADER_V0, DENSE_LIMIT, InitialState, Run, mode_signal, paper_disturbance, simulate, simulate_runs,
+)
+from uuvsynth.synthesis import A_0s, A_s, B_0s, C_s
+from uuvsynth.verify import run_metrics
+
+CONST_D = (0.2, -0.15, 0.1, 0.02, -0.03)
+
+
+def cascade_prediction(H, L_s, K_s, e0, eps0, t):
+    """Exact solution of (59) and (61) for one channel with constant d (ḣ = 0), node-major."""
+    n = H.shape[0]
+    I = np.eye(n)
+    Gamma, Pi = np.array([[0.0, 0.0, 1.0]]), np.eye(2, 3)
+    M_obs = np.kron(I, A_s) - np.kron(H, np.outer(L_s, C_s[0]))
+    M_ctl = np.kron(I, A_0s) + np.kron(H, B_0s @ K_s[None, :])
+    G = np.kron(I, B_0s @ Gamma) - np.kron(H, B_0s @ K_s[None, :] @ Pi)
+    F = np.block([[M_obs, np.zeros((3 * n, 2 * n))], [G, M_ctl]])
+    z = sla.expm(F * t) @ np.r_[e0, eps0]
+    return z[: 3 * n].reshape(n, 3), z[3 * n:].reshape(n, 2)
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_simulation_follows_the_error_dynamics_59_61(model):
+    top = load_topology(CONFIGS / "line6_formation.yaml")  # fixed, with formation offsets
+    d = design(top)
+    s = VerifySettings(duration=4.0, dt=1e-3, disturbance=(DisturbanceTerm("constant", CONST_D),))
+    tr = simulate(top, d.analysis.graphs, d.synthesis.gains, model=model, settings=s)
+    H = d.analysis.graphs[0].H.toarray()
+    r = np.array(top.formation)
+    p_init = tr.p[0]
+    for c in range(5):
+        e0 = np.zeros((top.n_followers, 3))
+        e0[:, 2] = CONST_D[c]  # p̂ = p, v̂ = v = 0, d̂ = 0
+        eps0 = np.c_[p_init[:, c] - LEADER_P0[c] - r[:, c], np.full(top.n_followers, -LEADER_V0[c])]
+        for k in (100, 250, 400):  # samples at 1, 2.5, 4 s
+            e, eps = cascade_prediction(H, d.synthesis.L_s, d.synthesis.K_s, e0.ravel(), eps0.ravel(), tr.t[k])
+            scale = np.abs(eps0).max() + abs(CONST_D[c]) + 1e-3
+            np.testing.assert_allclose(tr.d[k, :, c] - tr.x_hat[k, :, c, 2], e[:, 2], atol=1e-7 * scale)
+            np.testing.assert_allclose(tr.p[k, :, c] - tr.p0[k, c] - r[:, c], eps[:, 0], atol=1e-7 * scale)
+            np.testing.assert_allclose(tr.v[k, :, c] - tr.v0[k, c], eps[:, 1], atol=1e-7 * scale)
+
+
+def test_linear_and_nonlinear_agree_with_a_matched_plant():
+    """With a matched plant the linearised vehicle is (49) exactly. RK4 integrates (p, v) in one and
+    (η, ν) in the other, so they agree to its truncation error, O(dt⁴): tolerance 1e-6."""
+    top = load_topology(CONFIGS / "paper_switching.yaml")
+    d = design(top)
+    s = VerifySettings(duration=6.0, dt=2e-3)
+    lin, non = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, (Run("linear", "deso"), Run("nonlinear", "deso")), settings=s)
+    for name in ("p", "v", "d", "u"):
+        np.testing.assert_allclose(getattr(non, name), getattr(lin, name), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(non.x_hat, lin.x_hat, rtol=0, atol=1e-6)
+    assert non.tau is not None and lin.tau is None
+    m_lin, m_non = run_metrics(lin), run_metrics(non)
+    for key in ("e_p", "e_v", "e_d", "peak_u", "min_distance"):
+        assert getattr(m_non, key) == pytest.approx(getattr(m_lin, key), rel=1e-6, abs=1e-9)
+
+
+def test_batched_runs_equal_separate_runs():
+    top = load_topology(CONFIGS / "relay_switching.yaml")
+    d = design(top)
+    s = VerifySettings(duration=1.5, dt=1e-3)
+    runs = (Run("nonlinear", "deso"), Run("linear", "baseline"))
+    batched = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs, settings=s)
+    for run, tr in zip(runs, batched):
+        alone = simulate(top, d.analysis.graphs, d.synthesis.gains, model=run.model, law=run.law, settings=s)
+        np.testing.assert_allclose(tr.p, alone.p, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(tr.u, alone.u, rtol=1e-12, atol=1e-12)
+
+
+def test_baseline_has_no_observer_and_keeps_an_offset():
+    """(101) under a constant disturbance: steady state K_p H ε_p = −d, so ε_p = −H⁻¹ d / k_1."""
+    top = load_topology(CONFIGS / "paper_fixed.yaml")
+    d = design(top)
+    s = VerifySettings(duration=25.0, dt=2e-3, disturbance=(DisturbanceTerm("constant", CONST_D),))
+    tr = simulate(top, d.analysis.graphs, d.synthesis.gains, law="baseline", settings=s)
+    assert tr.x_hat is None
+    H = d.analysis.graphs[0].H.toarray()
+    expected = -np.linalg.solve(H, np.tile(CONST_D, (4, 1))) / d.synthesis.K_s[0]
+    np.testing.assert_allclose(tr.p[-1] - tr.p0[-1], expected, rtol=1e-4, atol=1e-6)
+
+
+def test_paper_disturbance_profile():
+    dist = paper_disturbance(4)
+    s = 1 + 0.25 * np.arange(4)[:, None]
+    wave = 0.05 * np.sin(0.5 * 3.0) * np.array([1, 1, 1, 0.2, 0.2])
+    np.testing.assert_allclose(dist.value(3.0, 3.0), s * [0.20, 0.15, 0.10, 0.02, 0.02] + wave)
+    wave = 0.05 * np.sin(0.5 * 20.0) * np.array([1, 1, 1, 0.2, 0.2])
+    np.testing.assert_allclose(dist.value(20.0, 20.0), s * [-0.10, 0.25, -0.15, -0.03, 0.03] + wave)
+    # The step belongs to the grid step that starts at 15 s, not to the stages of the one before.
+    assert np.allclose(dist.value(15.0, 14.999)[:, 0], s[:, 0] * 0.2 + 0.05 * np.sin(7.5))
+
+
+def test_custom_disturbance_terms_and_followers():
+    top = parse_topology({
+        "followers": 2, "edges": [[1, 2]], "leader": [1],
+        "verify": {"disturbance": [
+            {"type": "constant", "value": [1, 0, 0, 0, 0]},
+            {"type": "step", "time": 2.0, "value": [0, 1, 0, 0, 0], "followers": [2]},
+            {"type": "sinusoid", "value": [0, 0, 1, 0, 0], "frequency": 2.0, "phase": 0.5},
+        ]},
+    }, "t.yaml")
+    from uuvsynth.simulate import disturbance_for
+
+    dist = disturbance_for(top.verify, 2)
+    v = dist.value(3.0, 3.0)
+    np.testing.assert_allclose(v[:, 0], [1, 1])
+    np.testing.assert_allclose(v[:, 1], [0, 1])
+    np.testing.assert_allclose(v[:, 2], np.sin(6.5))
+    assert dist.value(1.0, 1.0)[1, 1] == 0.0
+
+
+def test_cyclic_and_random_mode_signals():
+    top = load_topology(CONFIGS / "relay_switching.yaml")  # dwell [0.6, 0.6, 0.3]
+    sig = mode_signal(top, 3000, 1e-3, seed=0)
+    first = [top.modes[k].name for k in sig[[0, 599, 600, 1199, 1200, 1499, 1500]]]
+    assert first == ["near", "near", "far", "far", "quiet", "quiet", "near"]
+    rnd = replace(top, schedule=replace(top.schedule, order="random"))
+    a, b, c = (mode_signal(rnd, 20000, 1e-3, seed) for seed in (1, 1, 2))
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c) and set(np.unique(a)) <= {0, 1, 2}
+    # Each run of one mode lasts a whole number of that entry's dwell.
+    edges = np.flatnonzero(np.diff(a)) + 1
+    lengths = np.diff(np.r_[0, edges])
+    assert all(ln % 300 == 0 for ln in lengths)
+
+
+def test_dwell_off_the_grid_is_rejected():
+    top = load_topology(CONFIGS / "paper_switching.yaml")
+    with pytest.raises(ConfigError, match=r"verify.dt: dwell of schedule entry 0 \(0.5 s\) is not a whole number"):
+        mode_signal(top, 100, 0.3, seed=0)
+
+
+def test_initial_state_is_the_default_scenario():
+    init = InitialState.default(50, seed=3)
+    assert np.all((init.p[:, :3] >= 0) & (init.p[:, :3] <= 10))
+    assert np.all(init.p[:, 3] == 0) and np.all(np.abs(init.p[:, 4]) <= 0.5)
+    np.testing.assert_array_equal(init.p, InitialState.default(50, seed=3).p)
+
+
+def test_a_thousand_vehicles_use_sparse_H():
+    n = 1000
+    doc = {"followers": n, "edges": [[i, i % n + 1] for i in range(1, n + 1)], "leader": list(range(1, n + 1, 10))}
+    top = parse_topology(doc, "ring1000.yaml")
+    d = design(top)
+    assert n > DENSE_LIMIT
+    s = VerifySettings(duration=0.05, dt=0.01, disturbance="paper")
+    lin, non = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, (Run("linear", "deso"), Run("nonlinear", "baseline")), settings=s)
+    assert lin.p.shape == (6, n, 5) and np.all(np.isfinite(non.p))

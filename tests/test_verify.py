@@ -1,0 +1,121 @@
+"""Closed-loop verification (SPEC B4): the paper reproduced, and the ways a verification fails."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import CONFIGS, DATA, TWO_MODE_COUNTEREXAMPLE
+from uuvsynth.certificate import design
+from uuvsynth.config import DisturbanceTerm, Thresholds, VerifySettings, load_topology, override_verify, parse_topology
+from uuvsynth.errors import SimulationError
+from uuvsynth.verify import error_norms, verify
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    """The paper scenario in full: 30 s, dt = 1 ms, both models, with the comparison law (≈ 15 s)."""
+    top = load_topology(CONFIGS / "paper_switching.yaml")
+    d = design(top)
+    return top, verify(top, d.synthesis.gains)
+
+
+def test_paper_switching_passes_in_both_models(paper_run):
+    top, v = paper_run
+    assert v.passed, v.failures
+    th = Thresholds()
+    for r in v.models:
+        assert r.deso.e_p <= th.e_p and r.deso.e_v <= th.e_v and r.deso.e_d <= th.e_d
+        assert r.baseline_ratio >= 5.0  # the comparison law keeps a steady offset ≥ 5× larger
+        assert r.baseline.e_p > 5 * th.e_p
+    assert [r.model for r in v.models] == ["linear", "nonlinear"]
+    assert v.models[1].deso.peak_tau is not None and len(v.models[1].deso.peak_tau) == 5
+
+
+def test_paper_estimate_follows_the_step_at_15s(paper_run):
+    _, v = paper_run
+    tr = next(t for t in v.trajectories if t.model == "nonlinear" and t.law == "deso")
+    e_d = error_norms(tr)["e_d"]
+    just_after = (tr.t > 15.0) & (tr.t < 15.5)
+    before = (tr.t > 13.0) & (tr.t < 15.0)
+    late = tr.t > 25.0
+    assert e_d[just_after].max() > 5 * e_d[before].mean()  # the step is felt ...
+    assert e_d[late].mean() < 0.1 * e_d[just_after].max()  # ... and estimated away
+
+
+def test_rejected_schedule_fails_verify_because_errors_grow(counterexample):
+    """ρ(Φ_obs) > 1: the estimation error grows at the monodromy's rate ln ρ / period.
+
+    With a constant disturbance (ḣ = 0) the error at period boundaries is exactly e(kT) = Φ_obsᵏ e(0),
+    so the fitted growth of ‖e‖ over many periods must match ln ρ (5 %; the dominant mode may rotate).
+    """
+    d = design(counterexample)
+    assert not d.certificate.certified
+    s = VerifySettings(model="linear", duration=30.0, dt=5e-3, baseline=False,
+                       disturbance=(DisturbanceTerm("constant", (0.2, 0.15, 0.1, 0.02, 0.02)),))
+    v = verify(counterexample, d.synthesis.gains, s)
+    assert not v.passed and v.exit_code == 1
+    tr = v.trajectories[0]
+    e = np.sqrt(((tr.p - tr.x_hat[..., 0]) ** 2 + (tr.v - tr.x_hat[..., 1]) ** 2
+                 + (tr.d - tr.x_hat[..., 2]) ** 2).sum(axis=(1, 2)))
+    period = counterexample.schedule.period
+    k = np.arange(10, 31)
+    idx = [int(np.argmin(np.abs(tr.t - kk * period))) for kk in k]
+    slope = np.polyfit(k, np.log(e[idx]), 1)[0]
+    assert slope == pytest.approx(np.log(d.certificate.monodromy.rho_obs), rel=0.05)
+    e_p = error_norms(tr)["e_p"]
+    assert e_p[-1] > 10 * e_p[len(tr.t) // 3]
+
+
+def test_certified_dwell_of_the_same_set_converges():
+    doc = {**TWO_MODE_COUNTEREXAMPLE, "schedule": {**TWO_MODE_COUNTEREXAMPLE["schedule"], "dwell": 0.65}}
+    top = parse_topology(doc, "t.yaml")
+    d = design(top)
+    assert d.certificate.certified
+    v = verify(top, d.synthesis.gains, VerifySettings(model="linear", duration=40.0, dt=5e-3, baseline=False,
+                                                     disturbance="none"))
+    e = error_norms(v.trajectories[0])["e_p"]
+    assert e[-1] < 1e-2 * e[0]  # ρ is close to 1 at this dwell, so convergence is slow
+    assert e[-len(e) // 4:].max() < e[: len(e) // 4].max()
+
+
+def test_large_mismatch_is_a_failed_check_not_a_crash():
+    top = load_topology(DATA / "short_fixed.yaml")
+    gains = design(top).synthesis.gains
+    matched = verify(top, gains, override_verify(top.verify, model="nonlinear"))
+    assert matched.passed, matched.failures
+    v = verify(top, gains, override_verify(top.verify, model="nonlinear", uncertainty=10.0))
+    assert not v.passed and v.exit_code == 1
+    assert any(f.startswith("nonlinear: DESO e_p") for f in v.failures)
+
+
+def test_pitch_singularity_is_a_simulation_error():
+    top = load_topology(DATA / "pitch_singularity.yaml")
+    with pytest.raises(SimulationError, match=r"follower F\d: pitch reached 8\d\.\d° .*singular"):
+        verify(top, design(top).synthesis.gains)
+
+
+def test_random_order_is_labelled_statistical():
+    top = load_topology(CONFIGS / "paper_switching.yaml")
+    rnd = replace(top, schedule=replace(top.schedule, order="random"))
+    v = verify(rnd, design(top).synthesis.gains, VerifySettings(model="linear", duration=2.0, baseline=False))
+    assert "statistical evidence" in v.evidence
+
+
+def test_thresholds_from_the_file_are_used():
+    top = load_topology(DATA / "short_fixed.yaml")
+    strict = replace(top.verify, model="linear", thresholds=Thresholds(e_p=1e-9))
+    v = verify(top, design(top).synthesis.gains, strict)
+    assert not v.passed and v.failures == (f"linear: DESO e_p = {v.models[0].deso.e_p:.4g} m exceeds 1e-09 m",)
+
+
+def test_overcompensated_drag_diverges_and_says_so(recwarn):
+    """True C, D, g at half the nominal: the linearisation adds negative quadratic damping and the
+    state escapes in finite time. That is a simulation failure (non-finite state), not a pitch one."""
+    top = load_topology(DATA / "short_fixed.yaml")
+    s = override_verify(top.verify, model="nonlinear", uncertainty=0.5, duration=2.0, baseline=False)
+    with pytest.raises(SimulationError, match=r"the state became non-finite at t = 0\.\d+ s \(the closed loop diverged\)"):
+        verify(top, design(top).synthesis.gains, s)
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]

@@ -1,0 +1,205 @@
+"""Stage 8 — closed-loop verification of gains against the thresholds of SPEC B4.
+
+Runs the DESO design and, unless switched off, the comparison law (101) on the double integrator
+(49) and/or the 5-DOF vehicle, all in one batched integration, and measures each run: final
+tracking, velocity and estimation errors, settling time, peak inputs and the closest approach.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .config import Thresholds, Topology, VerifySettings
+from .simulate import Run, Trajectory, simulate_runs
+from .synthesis import Gains
+from .topology import Graph, topology_graphs
+
+SETTLING_BAND = 0.1  # m: settling time of e_p is the time after which it stays within this band
+FINAL_WINDOW = 2.0  # s: final errors are means over the last 2 s (or the last half of a shorter run)
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Measures of one run (SPEC B4).
+
+    Attributes
+    ----------
+    e_p : float
+        ``max_i ‖p_i − p_0 − r_i‖`` averaged over the final window (m; angles in rad).
+    e_v : float
+        ``max_i ‖v_i − v_0‖`` averaged likewise (m/s, rad/s).
+    e_d : float or None
+        ``max_i ‖d_i − d̂_i‖`` averaged likewise (DESO runs only).
+    settling_time : float or None
+        Time after which ``max_i ‖p_i − p_0 − r_i‖ ≤ 0.1`` for good (s); None if it never settles.
+    peak_u : float
+        ``max_{t,i} ‖u_i‖`` (m/s², rad/s²).
+    min_distance : float
+        Smallest distance between any two vehicles, leader included (m).
+    peak_tau : tuple of 5 float or None
+        ``max_{t,i} |τ_k|`` per DOF (N, N, N, N m, N m), nonlinear model only.
+    """
+
+    e_p: float
+    e_v: float
+    e_d: float | None
+    settling_time: float | None
+    peak_u: float
+    min_distance: float
+    peak_tau: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class ModelResult:
+    """DESO and comparison runs of one plant model, with ``baseline_ratio = e_p(101) / e_p(DESO)``."""
+
+    model: str
+    deso: RunMetrics
+    baseline: RunMetrics | None
+    baseline_ratio: float | None
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Outcome of ``verify``; owns its exit code (0 passed, 1 a check failed).
+
+    Attributes
+    ----------
+    passed : bool
+    failures : tuple of str
+        One human-readable line per failed threshold.
+    thresholds : Thresholds
+    models : tuple of ModelResult
+    evidence : str
+        What kind of evidence the runs are (a random-order schedule gives statistical evidence only).
+    settings : VerifySettings
+        What was run.
+    trajectories : tuple of Trajectory
+    """
+
+    passed: bool
+    failures: tuple[str, ...]
+    thresholds: Thresholds
+    models: tuple[ModelResult, ...]
+    evidence: str
+    settings: VerifySettings
+    trajectories: tuple[Trajectory, ...]
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.passed else 1
+
+
+def error_norms(tr: Trajectory) -> dict[str, np.ndarray]:
+    """``max_i`` of the tracking, velocity and (DESO) estimation error norms at each sample, (S,)."""
+    out = {
+        "e_p": np.linalg.norm(tr.p - tr.p0[:, None] - tr.offsets[None], axis=2).max(axis=1),
+        "e_v": np.linalg.norm(tr.v - tr.v0[:, None], axis=2).max(axis=1),
+    }
+    if tr.x_hat is not None:
+        out["e_d"] = np.linalg.norm(tr.d - tr.x_hat[..., 2], axis=2).max(axis=1)
+    return out
+
+
+def _min_distance(tr: Trajectory) -> float:
+    pos = np.concatenate([tr.p0[:, None, :3], tr.p[:, :, :3]], axis=1)  # leader first, (S, N + 1, 3)
+    if pos.shape[1] <= 64:  # all pairs at every sample at once
+        diff = pos[:, :, None] - pos[:, None, :]
+        dist = np.linalg.norm(diff, axis=3)
+        iu = np.triu_indices(pos.shape[1], k=1)
+        return float(dist[:, iu[0], iu[1]].min())
+    # Large fleets: nearest neighbour per sample, O(N log N) memory-light.
+    return float(min(cKDTree(x).query(x, k=2)[0][:, 1].min() for x in pos))
+
+
+def run_metrics(tr: Trajectory) -> RunMetrics:
+    """Metrics of SPEC B4 for one recorded run."""
+    norms = error_norms(tr)
+    duration = tr.t[-1]
+    final = tr.t >= duration - min(FINAL_WINDOW, duration / 2)
+    e_p = norms["e_p"]
+    outside = np.flatnonzero(e_p > SETTLING_BAND)
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] == e_p.size - 1:
+        settling = None
+    else:
+        settling = float(tr.t[outside[-1] + 1])
+    return RunMetrics(
+        e_p=float(e_p[final].mean()),
+        e_v=float(norms["e_v"][final].mean()),
+        e_d=float(norms["e_d"][final].mean()) if "e_d" in norms else None,
+        settling_time=settling,
+        peak_u=float(np.linalg.norm(tr.u, axis=2).max()),
+        min_distance=_min_distance(tr),
+        peak_tau=tuple(float(x) for x in np.abs(tr.tau).max(axis=(0, 1))) if tr.tau is not None else None,
+    )
+
+
+def _failures(model: ModelResult, th: Thresholds) -> list[str]:
+    out = []
+    for key, unit in (("e_p", "m"), ("e_v", "m/s"), ("e_d", "")):
+        value = getattr(model.deso, key)
+        limit = getattr(th, key)
+        if not value <= limit:  # NaN fails too
+            out.append(f"{model.model}: DESO {key} = {value:.4g} {unit} exceeds {limit:g} {unit}".replace("  ", " "))
+    if model.baseline_ratio is not None and not model.baseline_ratio >= th.baseline_ratio:
+        out.append(f"{model.model}: baseline ratio e_p(101)/e_p(DESO) = {model.baseline_ratio:.3g} "
+                   f"is below {th.baseline_ratio:g}")
+    return out
+
+
+def evidence(topology: Topology, settings: VerifySettings) -> str:
+    sched = topology.schedule
+    if sched is None:
+        return "fixed topology"
+    if sched.order == "cyclic":
+        return "cyclic schedule (the monodromy certificate is exact for it)"
+    return (f"random-order schedule: statistical evidence only, one realisation of the switching "
+            f"signal (seed {settings.seed}); try other seeds")
+
+
+def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
+           graphs: tuple[Graph, ...] | None = None,
+           progress: Callable[[float], None] | None = None, **simulate_options) -> Verification:
+    """Simulate the fleet with the given gains and compare the metrics with the thresholds.
+
+    Parameters
+    ----------
+    topology : Topology
+    gains : Gains
+        From :func:`uuvsynth.design` (``.synthesis.gains``) or a gains file.
+    settings : VerifySettings, optional
+        The topology's ``verify:`` section by default.
+    graphs : tuple of Graph, optional
+        Graph matrices, when the caller has them already.
+    progress : callable, optional
+        Called with the completed fraction of the simulation.
+    **simulate_options
+        Passed to :func:`uuvsynth.simulate.simulate_runs` (``plant``, ``nominal``, ``initial``,
+        ``record_dt``).
+
+    Raises
+    ------
+    SimulationError
+        A run broke down (exit 4).
+    """
+    s = settings or topology.verify
+    models = ("linear", "nonlinear") if s.model == "both" else (s.model,)
+    laws = ("deso", "baseline") if s.baseline else ("deso",)
+    runs = tuple(Run(m, law) for m in models for law in laws)
+    trajectories = simulate_runs(topology, graphs or topology_graphs(topology), gains, runs, settings=s,
+                                 progress=progress, **simulate_options)
+    metrics = {(tr.model, tr.law): run_metrics(tr) for tr in trajectories}
+    results = []
+    for m in models:
+        deso, base = metrics[(m, "deso")], metrics.get((m, "baseline"))
+        ratio = None if base is None else (base.e_p / deso.e_p if deso.e_p > 0 else float("inf"))
+        results.append(ModelResult(m, deso, base, ratio))
+    failures = tuple(f for r in results for f in _failures(r, s.thresholds))
+    return Verification(not failures, failures, s.thresholds, tuple(results), evidence(topology, s), s,
+                        tuple(trajectories))
