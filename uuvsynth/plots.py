@@ -42,6 +42,15 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _finish(ax, xlabel: str, ylabel: str, title: str, legend: bool = True) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    if legend:
+        ax.legend(fontsize=9)
+
+
 def _states(plt, runs: list[Trajectory], top: Topology, which: str, title: str, labels) -> object:
     """One column per run, one row per DOF; followers solid, leader (plus offset) dashed black."""
     fig, axes = plt.subplots(5, len(runs), figsize=(6.5 * len(runs), 12), sharex=True, squeeze=False)
@@ -84,11 +93,7 @@ def _tracking(plt, v: Verification) -> object:
         ax.semilogy(tr.t, np.maximum(error_norms(tr)["e_p"], 1e-6), color="C0" if tr.law == "deso" else "C3",
                     label=f"{tr.model}, {_LAW[tr.law]}", **style[tr.model])
     ax.axhline(v.thresholds.e_p, color="k", lw=0.8, ls="--", label=f"threshold e_p = {v.thresholds.e_p:g} m")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("max_i ‖p_i − p_0 − r_i‖ (m, rad)")
-    ax.set_title("tracking error")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=9)
+    _finish(ax, "time (s)", "max_i ‖p_i − p_0 − r_i‖ (m, rad)", "tracking error")
     return fig
 
 
@@ -96,10 +101,7 @@ def _modes(plt, tr: Trajectory, top: Topology) -> object:
     fig, ax = plt.subplots(figsize=(9, 2.8))
     ax.step(tr.t, tr.mode, where="post", lw=1.2)
     ax.set_yticks(range(len(top.modes)), [m.name for m in top.modes])
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("active mode")
-    ax.set_title("switching signal σ(t)")
-    ax.grid(alpha=0.3)
+    _finish(ax, "time (s)", "active mode", "switching signal σ(t)", legend=False)
     return fig
 
 
@@ -112,11 +114,8 @@ def _dwell(plt, m: DwellMap, top: Topology) -> object:
         ax.axvspan(lo, hi, color="C2", alpha=0.12)
     if len(set(top.schedule.dwell)) == 1:
         ax.axvline(top.schedule.dwell[0], color="C3", lw=1.0, label=f"this schedule: τ = {top.schedule.dwell[0]:g} s")
-    ax.set_xlabel("common dwell time τ per mode (s)")
-    ax.set_ylabel("spectral radius over one period")
-    ax.set_title("dwell-time map (green: both radii below 1)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=9)
+    _finish(ax, "common dwell time τ per mode (s)", "spectral radius over one period",
+            "dwell-time map (green: both radii below 1)")
     return fig
 
 

@@ -211,22 +211,27 @@ class _ClosedLoop:
     The runs are stacked along the vehicle axis (R runs × N followers rows) with a block-diagonal H,
     so one evaluation of the vehicle model serves all of them: for small fleets the cost of a step
     is the number of NumPy calls, not their size. Per-row masks select each run's plant and law.
-    Every row carries DESO states; in baseline rows they are computed and ignored.
+    Every row carries DESO states; in baseline rows they are held constant (the law (101) has no
+    observer, and an unused estimate must not overflow and stop a run it plays no part in).
     """
 
     def __init__(self, graphs: tuple[Graph, ...], gains: Gains, runs: tuple[Run, ...], plant: Plant,
                  nominal: Plant, offsets: np.ndarray, disturbance: Disturbance):
         n, R = graphs[0].n, len(runs)
-        rows = lambda flags: np.repeat(np.asarray(flags), n)[:, None]  # noqa: E731 — per-run flag to (R·N, 1)
+
+        def rows(per_run) -> np.ndarray:  # one value per run to a column over the R·N stacked rows
+            return np.repeat(np.asarray(per_run), n)[:, None]
+
         if n * R <= DENSE_LIMIT:
             self.H = [np.kron(np.eye(R), g.H.toarray()) for g in graphs]
         else:
             self.H = [sp.block_diag([g.H] * R, format="csr") for g in graphs]
         self.b = [np.tile(g.b, R)[:, None] for g in graphs]
-        self.R, self.n = R, n
+        self.R = R
         self.nonlinear = rows([r.model == "nonlinear" for r in runs])
         self.deso = rows([r.law == "deso" for r in runs])
         self.any_nonlinear, self.all_nonlinear = bool(self.nonlinear.any()), bool(self.nonlinear.all())
+        self.mixed_laws = not (self.deso.all() or not self.deso.any())
         self.plant, self.nominal = plant, nominal
         self.offsets = np.tile(offsets, (R, 1))
         self.disturbance = disturbance
@@ -283,6 +288,10 @@ class _ClosedLoop:
         dX[:, :, 2] = X[:, :, 3] - self.l1 * zeta
         dX[:, :, 3] = X[:, :, 4] + u - self.l2 * zeta
         dX[:, :, 4] = -self.l3 * zeta
+        if self.mixed_laws:
+            dX[:, :, 2:] *= self.deso[:, :, None]
+        elif not self.deso[0, 0]:
+            dX[:, :, 2:] = 0.0
         if not full:
             return dX
         return dX, v, u, tau
@@ -357,7 +366,8 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
     if samples[-1] != n_steps:
         samples = np.r_[samples, n_steps]
     S = samples.size
-    rec = {k: np.empty((S, R * n, N_DOF)) for k in ("p", "v", "d", "u", "nu", "tau")}
+    recorded = ("p", "v", "d", "u") + (("nu", "tau") if loop.any_nonlinear else ())
+    rec = {k: np.empty((S, R * n, N_DOF)) for k in recorded}
     rec_x = np.empty((S, R * n, N_DOF, 3))
 
     def where(i: int) -> str:
@@ -373,8 +383,9 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
         t = k * dt
         check_finite(k)
         dX, v, u, tau = loop.rates(t, t, X, modes[min(k, n_steps - 1)], full=True)
-        rec["p"][j], rec["v"][j], rec["u"][j], rec["nu"][j] = X[:, :, 0], v, u, X[:, :, 1]
-        rec["tau"][j] = 0.0 if tau is None else tau
+        rec["p"][j], rec["v"][j], rec["u"][j] = X[:, :, 0], v, u
+        if tau is not None:
+            rec["nu"][j], rec["tau"][j] = X[:, :, 1], tau
         rec_x[j] = X[:, :, 2:5]
         # Lumped disturbance felt, η̈ − u, from the plant itself (honest under model mismatch).
         eta_ddot = dX[:, :, 1]
