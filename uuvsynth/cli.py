@@ -22,7 +22,7 @@ from . import report
 from .certificate import design as run_design
 from .certificate import dwell_map
 from .config import FORMULATIONS, MODELS, OBJECTIVES, SOLVERS, load_topology, override_design, override_verify
-from .errors import UuvsynthError
+from .errors import ConfigError, UuvsynthError
 from .spectra import analyze as run_analyze
 from .spectra import check_assumptions
 from .synthesis import synthesize
@@ -174,9 +174,9 @@ def analyze(topology, as_json, with_map, dwell_range, points):
     if with_map:
         lo, hi = dwell_range
         if top.schedule is None:
-            raise UuvsynthError(f"{topology}: --dwell-map needs a switching set (modes with a schedule)")
+            raise ConfigError(f"{topology}: --dwell-map needs a switching set (modes with a schedule)")
         if not 0 < lo < hi:
-            raise UuvsynthError(f"--dwell-range: need 0 < MIN < MAX, got {lo:g} {hi:g}")
+            raise ConfigError(f"--dwell-range: need 0 < MIN < MAX, got {lo:g} {hi:g}")
         check_assumptions(analysis)
         syn = synthesize(analysis.lambda0, top.design, switching=True)
         m = dwell_map(analysis, syn.L_s, syn.K_s, np.linspace(lo, hi, points))
@@ -250,9 +250,9 @@ def verify(topology, gains_path, model, duration, dt, seed, uncertainty, no_base
         d = run_design(top)
         gains, certified, source = d.synthesis.gains, d.certificate.certified, "designed from the topology"
     if plots_dir:
-        from .plots import _pyplot
+        from .plots import require_matplotlib  # only with --plots: matplotlib is an optional extra
 
-        _pyplot()  # fail on a missing matplotlib before a long simulation, not after
+        require_matplotlib()  # fail on a missing matplotlib before a long simulation, not after
     bar = _ProgressBar("simulating")
     try:
         v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar)

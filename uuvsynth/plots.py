@@ -24,7 +24,8 @@ _D_UNITS = ("d_x (m/s²)", "d_y (m/s²)", "d_z (m/s²)", "d_θ (rad/s²)", "d_ψ
 _LAW = {"deso": "DESO (57)", "baseline": "comparison law (101)"}
 
 
-def _pyplot():
+def require_matplotlib():
+    """pyplot on the headless Agg backend, or a ConfigError saying how to install the plot extra."""
     try:
         import matplotlib
     except ImportError:
@@ -121,7 +122,7 @@ def _dwell(plt, m: DwellMap, top: Topology) -> object:
 
 def write_plots(v: Verification, topology: Topology, directory: str | Path, dwell_map: DwellMap | None = None) -> list[Path]:
     """Write the figures of SPEC B4 into ``directory`` (created if needed); return their paths."""
-    plt = _pyplot()
+    plt = require_matplotlib()
     out = Path(directory)
     try:
         out.mkdir(parents=True, exist_ok=True)
