@@ -12,3 +12,7 @@ formation:            # [x, y, z, theta, psi] in m and rad, earth frame
   F4: [-5, -5, 0, 0, 0]
   F5: [-10, -10, 0, 0, 0]
   F6: [-15, -15, 0, 0, 0]
+design:
+  # Six followers feel the paper disturbance up to s_6 = 2.25 times; with the default α_o = 2 the
+  # slow sinusoid leaves e_p = 0.0505 m (threshold 0.05). A faster observer meets it: 0.037 m.
+  observer_decay: 2.5

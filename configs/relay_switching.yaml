@@ -19,3 +19,7 @@ schedule:
   sequence: [near, far, quiet]
   dwell: [0.6, 0.6, 0.3]
   order: cyclic
+design:
+  # As for line6_formation.yaml: six followers, larger disturbances; α_o = 2 leaves e_p = 0.0508 m,
+  # α_o = 2.5 gives 0.035 m (and ρ_obs drops from 0.87 to 0.17).
+  observer_decay: 2.5

@@ -83,7 +83,7 @@ def test_schedule_defaults_and_lists():
 def test_formation_and_sections():
     top = load_topology(CONFIGS / "line6_formation.yaml")
     assert top.formation[1] == (-10.0, 10.0, 0.0, 0.0, 0.0)
-    assert top.design == DesignSettings()
+    assert top.design == DesignSettings(observer_decay=2.5)  # the file sets only this one
     assert top.verify.thresholds.e_p == 0.05
 
 

@@ -34,6 +34,15 @@ def test_paper_switching_passes_in_both_models(paper_run):
     assert v.models[1].deso.peak_tau is not None and len(v.models[1].deso.peak_tau) == 5
 
 
+@pytest.mark.parametrize("path", [p for p in sorted(CONFIGS.glob("*.yaml")) if p.name != "example1.yaml"],
+                         ids=lambda p: p.name)
+def test_every_shipped_config_passes_its_own_verify(path):
+    """Linear model (equal to the matched 5-DOF vehicle, see test_simulate), default 30 s scenario."""
+    top = load_topology(path)
+    v = verify(top, design(top).synthesis.gains, override_verify(top.verify, model="linear"))
+    assert v.passed, v.failures
+
+
 def test_paper_estimate_follows_the_step_at_15s(paper_run):
     _, v = paper_run
     tr = next(t for t in v.trajectories if t.model == "nonlinear" and t.law == "deso")
