@@ -582,14 +582,14 @@ def load_topology(path: str | Path) -> Topology:
     return parse_topology(doc, source=str(path), sha256=hashlib.sha256(raw).hexdigest())
 
 
-def _override(settings, parse, section: str, source: str, values: dict[str, Any]):
-    """Replace the given (non-None) fields of a settings dataclass, validated like the file's section."""
+def _override(settings, parse, section: str, source: str, values: dict[str, Any], check=lambda r, s: s):
+    """Replace the given (non-None) fields of a settings dataclass, validated like the file's section;
+    ``check`` runs the section's cross-field checks on the merged result."""
     given = {k: v for k, v in values.items() if v is not None}
     r = _Reader(source)
     try:
         parsed = parse(r, given)
-        merged = replace(settings, **{k: getattr(parsed, k) for k in given})
-        return _check_verify(r, merged) if isinstance(merged, VerifySettings) else merged
+        return check(r, replace(settings, **{k: getattr(parsed, k) for k in given}))
     except ConfigError as exc:
         # Name the option the user typed rather than a YAML path they did not write.
         msg = str(exc)
@@ -609,4 +609,4 @@ def override_design(settings: DesignSettings, source: str = "command line", **va
 def override_verify(settings: VerifySettings, source: str = "command line", **values: Any) -> VerifySettings:
     """Replace scalar fields of a :class:`VerifySettings` (model, duration, dt, seed, baseline,
     uncertainty), validated like the file's ``verify:`` section; ``None`` values are ignored."""
-    return _override(settings, lambda r, given: _verify(r, given, ()), "verify", source, values)
+    return _override(settings, lambda r, given: _verify(r, given, ()), "verify", source, values, _check_verify)

@@ -380,10 +380,10 @@ class Report:
 
 
 def _metrics_document(m: RunMetrics) -> dict:
-    doc = {"e_p": m.e_p, "e_v": m.e_v, "e_d": m.e_d, "settling_time": m.settling_time,
-           "peak_u": m.peak_u, "min_distance": m.min_distance}
-    if m.e_d is None:
-        del doc["e_d"]
+    doc = {"e_p": m.e_p, "e_v": m.e_v}
+    if m.e_d is not None:
+        doc["e_d"] = m.e_d
+    doc.update(settling_time=m.settling_time, peak_u=m.peak_u, min_distance=m.min_distance)
     if m.peak_tau is not None:
         doc["peak_tau"] = list(m.peak_tau)
     return doc
@@ -408,8 +408,12 @@ def verification_document(v: Verification, gains_source: str, certified: bool) -
         "evidence": v.evidence,
         "gains": {"source": gains_source, "certified": certified},
         "run": {"duration": s.duration, "dt": s.dt, "seed": s.seed, "uncertainty": s.uncertainty,
-                "disturbance": s.disturbance if isinstance(s.disturbance, str) else "custom"},
+                "disturbance": _disturbance_label(s)},
     })
+
+
+def _disturbance_label(s) -> str:
+    return s.disturbance if isinstance(s.disturbance, str) else "custom"
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -423,7 +427,7 @@ def verification_text(v: Verification, topology: Topology, gains_source: str, ce
         describe_topology(topology),
         f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
         f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
-        f"{s.disturbance if isinstance(s.disturbance, str) else 'custom'}, uncertainty ×{s.uncertainty:g}",
+        f"{_disturbance_label(s)}, uncertainty ×{s.uncertainty:g}",
         f"  evidence: {v.evidence}",
         f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>9s}{'settle (s)':>12s}{'peak |u|':>10s}{'min dist (m)':>14s}",
         f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>9s}",

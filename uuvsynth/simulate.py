@@ -231,7 +231,7 @@ class _ClosedLoop:
         self.nonlinear = rows([r.model == "nonlinear" for r in runs])
         self.deso = rows([r.law == "deso" for r in runs])
         self.any_nonlinear, self.all_nonlinear = bool(self.nonlinear.any()), bool(self.nonlinear.all())
-        self.mixed_laws = not (self.deso.all() or not self.deso.any())
+        self.all_deso = bool(self.deso.all())
         self.plant, self.nominal = plant, nominal
         self.offsets = np.tile(offsets, (R, 1))
         self.disturbance = disturbance
@@ -242,7 +242,7 @@ class _ClosedLoop:
         # C, D, g are computed once per evaluation when plant and model share their coefficients.
         self.shared_terms = plant.params == nominal.params
 
-    def _select(self, nonlinear: np.ndarray, linear: np.ndarray) -> np.ndarray:
+    def select(self, nonlinear: np.ndarray, linear: np.ndarray) -> np.ndarray:
         if self.all_nonlinear:
             return nonlinear
         return np.where(self.nonlinear, nonlinear, linear) if self.any_nonlinear else linear
@@ -252,7 +252,7 @@ class _ClosedLoop:
 
     def velocity(self, X: np.ndarray, kin: Kinematics | None) -> np.ndarray:
         """Earth-frame rates v_i: J(η)ν on the vehicle, the plant's own state on the double integrator."""
-        return X[:, :, 1] if kin is None else self._select(kin.apply(X[:, :, 1]), X[:, :, 1])
+        return X[:, :, 1] if kin is None else self.select(kin.apply(X[:, :, 1]), X[:, :, 1])
 
     def control(self, X: np.ndarray, v: np.ndarray, mode: int, p0: np.ndarray) -> np.ndarray:
         """u of (57) (estimates, minus d̂) in DESO rows, of (101) (true relative state) in baseline rows."""
@@ -273,7 +273,7 @@ class _ClosedLoop:
         tau = feedback_linearization(self.nominal, eta, nu, u, kin, terms)
         tau_d = self.M * kin.inverse_apply(d)  # d enters the vehicle as τ_d = M J⁻¹ d (SPEC B4)
         nu_dot = acceleration(self.plant, eta, nu, tau + tau_d, terms if self.shared_terms else None)
-        return v, self._select(nu_dot, linear_dv), tau
+        return v, self.select(nu_dot, linear_dv), tau
 
     def rates(self, t: float, t_left: float, X: np.ndarray, mode: int, full: bool = False):
         p0 = LEADER_P0 + LEADER_V0 * t
@@ -288,10 +288,8 @@ class _ClosedLoop:
         dX[:, :, 2] = X[:, :, 3] - self.l1 * zeta
         dX[:, :, 3] = X[:, :, 4] + u - self.l2 * zeta
         dX[:, :, 4] = -self.l3 * zeta
-        if self.mixed_laws:
+        if not self.all_deso:
             dX[:, :, 2:] *= self.deso[:, :, None]
-        elif not self.deso[0, 0]:
-            dX[:, :, 2:] = 0.0
         if not full:
             return dX
         return dX, v, u, tau
@@ -390,7 +388,7 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
         # Lumped disturbance felt, η̈ − u, from the plant itself (honest under model mismatch).
         eta_ddot = dX[:, :, 1]
         if loop.any_nonlinear:
-            eta_ddot = loop._select(output_acceleration(X[:, :, 0], X[:, :, 1], dX[:, :, 1]), dX[:, :, 1])
+            eta_ddot = loop.select(output_acceleration(X[:, :, 0], X[:, :, 1], dX[:, :, 1]), dX[:, :, 1])
         rec["d"][j] = eta_ddot - u
 
     def check_pitch(k: int) -> None:

@@ -142,11 +142,11 @@ def run_metrics(tr: Trajectory) -> RunMetrics:
 
 def _failures(model: ModelResult, th: Thresholds) -> list[str]:
     out = []
-    for key, unit in (("e_p", "m"), ("e_v", "m/s"), ("e_d", "")):
+    for key, unit in (("e_p", " m"), ("e_v", " m/s"), ("e_d", "")):
         value = getattr(model.deso, key)
         limit = getattr(th, key)
         if not value <= limit:  # NaN fails too
-            out.append(f"{model.model}: DESO {key} = {value:.4g} {unit} exceeds {limit:g} {unit}".replace("  ", " "))
+            out.append(f"{model.model}: DESO {key} = {value:.4g}{unit} exceeds {limit:g}{unit}")
     if model.baseline_ratio is not None and not model.baseline_ratio >= th.baseline_ratio:
         out.append(f"{model.model}: baseline ratio e_p(101)/e_p(DESO) = {model.baseline_ratio:.3g} "
                    f"is below {th.baseline_ratio:g}")
