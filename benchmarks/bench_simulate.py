@@ -16,7 +16,8 @@ import time
 from pathlib import Path
 
 from uuvsynth.certificate import design
-from uuvsynth.config import VerifySettings, load_topology, parse_topology
+from uuvsynth.config import load_topology, parse_topology
+from uuvsynth.scenario import VerifySettings
 from uuvsynth.simulate import Run, simulate, simulate_runs
 
 ROOT = Path(__file__).resolve().parents[1]

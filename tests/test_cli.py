@@ -103,12 +103,13 @@ def test_solver_failure_is_exit_3_and_leaves_no_file(tmp_path, monkeypatch):
 
 
 def test_internal_error_is_one_line(monkeypatch):
+    import uuvsynth.certificate
     import uuvsynth.cli as cli
 
     def boom(*a, **k):
         raise RuntimeError("kaboom")
 
-    monkeypatch.setattr(cli, "run_design", boom)
+    monkeypatch.setattr(uuvsynth.certificate, "design", boom)
     monkeypatch.delenv("UUVSYNTH_DEBUG", raising=False)
     r = run("design", FIXED, "-o", "/nonexistent-dir/g.yaml")
     assert r.exit_code == cli.EXIT_INTERNAL

@@ -24,12 +24,16 @@ def test_verify_json_document():
     assert r.exit_code == 0, r.stdout + r.stderr
     doc = json.loads(r.stdout)
     assert doc["passed"] is True and doc["failures"] == []
-    assert doc["thresholds"] == {"e_p": 0.05, "e_v": 0.05, "e_d": 0.1, "baseline_ratio": 5}
+    assert doc["thresholds"] == {"e_p": 0.05, "e_v": 0.05, "e_d": 0.1, "baseline_ratio": 5,
+                                 "saturation_fraction": None}
     assert set(doc["models"]) == {"linear", "nonlinear"}
     lin, non = doc["models"]["linear"], doc["models"]["nonlinear"]
-    assert set(lin["deso"]) == {"e_p", "e_v", "e_d", "settling_time", "peak_u", "min_distance"}
+    assert set(lin["deso"]) == {"e_p", "e_v", "e_d", "settling_time", "peak_u", "min_distance", "saturation_fraction"}
     assert set(lin) == {"deso", "baseline", "baseline_ratio"} and lin["baseline_ratio"] >= 5
-    assert len(non["deso"]["peak_tau"]) == 5
+    assert len(non["deso"]["peak_tau"]) == 5 and non["deso"]["tau_limits"] is None
+    assert non["deso"]["saturation_fraction"] == 0.0  # unlimited thrust never saturates
+    imp = doc["impairments"]
+    assert imp["idealised"] is True and imp["actuators"]["limits"] is None and imp["sensing"]["rate"] is None
     assert doc["gains"] == {"source": "designed from the topology", "certified": True}
 
 
@@ -93,7 +97,8 @@ def test_plots_are_written(tmp_path):
     assert r.exit_code in (0, 1)
     names = {p.name for p in out.iterdir()}
     assert {"linear_positions.png", "nonlinear_velocities.png", "nonlinear_disturbance_F1.png",
-            "tracking_error.png", "modes.png", "dwell_map.png"} <= names
+            "tracking_error.png", "modes.png", "dwell_map.png", "nonlinear_forces.png"} <= names
+    assert "linear_forces.png" not in names  # the double integrator has no generalised force
     assert all((out / n).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in names)
 
 
@@ -102,3 +107,46 @@ def test_plots_without_matplotlib_is_a_clear_error(tmp_path, monkeypatch):
     r = run("verify", SHORT, "--plots", tmp_path / "p")
     assert r.exit_code == 2
     assert r.stderr.strip() == "uuvsynth: error: --plots needs matplotlib: pip install 'uuvsynth[plot]'"
+
+
+def test_impairment_flags_override_the_file_and_are_reported():
+    r = run("verify", SHORT, "--model", "linear", "--no-baseline", "--duration", "2", "--sensing-rate", "10",
+            "--noise", "0.02", "--delay", "0.1", "--json")
+    assert r.exit_code in (0, 1), r.stderr
+    imp = json.loads(r.stdout)["impairments"]
+    assert imp["idealised"] is False
+    assert imp["sensing"] == {"rate": 10.0, "noise": 0.02, "angle_noise": 0.0, "latency": 0.0}
+    assert imp["comms"] == {"rate": None, "delay": 0.1, "loss": 0.0}
+    r = run("verify", SHORT, "--model", "nonlinear", "--no-baseline", "--duration", "1", "--actuators", "remus100")
+    line = next(x for x in r.stdout.splitlines() if "impairments:" in x)
+    assert "REMUS 100 preset" in line and "|τ| ≤ [66.6, 2.01, 2.81, 2.25, 1.61]" in line
+    assert "against ±[66.6, 2.01, 2.81, 2.25, 1.61]" in r.stdout
+
+
+def test_idealised_runs_say_so():
+    r = run("verify", SHORT, "--model", "linear", "--no-baseline", "--duration", "1")
+    assert "  idealised: continuous noise-free sensing, no delay, unlimited thrust" in r.stdout.splitlines()
+
+
+def test_actuators_none_removes_the_file_limits():
+    r = run("verify", CONFIGS / "paper_switching_realistic.yaml", "--model", "linear", "--duration", "1",
+            "--actuators", "none", "--json")
+    imp = json.loads(r.stdout)["impairments"]
+    assert imp["actuators"]["limits"] is None and imp["actuators"]["accel_limit"] is None
+    assert imp["sensing"]["rate"] == 10  # the rest of the file's network stays
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--noise", "-0.1", "--sensing-rate", "10"], "command line: --noise: must be >= 0, got -0.1"),
+    (["--sensing-rate", "-5"], "command line: --sensing-rate: must be > 0, got -5.0"),
+    (["--loss", "1.5"], "command line: --loss: must be in [0, 1) (a probability per packet), got 1.5"),
+    (["--delay", "-1"], "command line: --delay: must be >= 0, got -1.0"),
+    (["--noise", "0.05"], "command line: --noise: noise is drawn once per sample"),
+    (["--actuators", "remus600"], "Invalid value for '--actuators'"),
+    (["--noise", "abc"], "Invalid value for '--noise'"),
+])
+def test_bad_impairment_options_are_one_line_exit_2(args, message):
+    r = run("verify", SHORT, *args)
+    assert r.exit_code == 2, r.stdout
+    err = r.stderr.strip()
+    assert len(err.splitlines()) == 1 and message in err and "Traceback" not in err

@@ -10,11 +10,13 @@ import scipy.linalg as sla
 
 from conftest import CONFIGS
 from uuvsynth.certificate import design
-from uuvsynth.config import DisturbanceTerm, VerifySettings, load_topology, parse_topology
+from uuvsynth.config import load_topology, parse_topology
+from uuvsynth.scenario import DisturbanceTerm, VerifySettings
 from uuvsynth.errors import ConfigError
 from uuvsynth.simulate import (
-    LEADER_P0, LEADER_V0, DENSE_LIMIT, InitialState, Run, mode_signal, paper_disturbance, simulate, simulate_runs,
+    InitialState, Run, mode_signal, paper_disturbance, simulate, simulate_runs,
 )
+from uuvsynth.topology import DENSE_LIMIT
 from uuvsynth.synthesis import A_0s, A_s, B_0s, C_s
 from uuvsynth.verify import run_metrics
 
@@ -40,13 +42,13 @@ def test_simulation_follows_the_error_dynamics_59_61(model):
     d = design(top)
     s = VerifySettings(duration=4.0, dt=1e-3, disturbance=(DisturbanceTerm("constant", CONST_D),))
     tr = simulate(top, d.analysis.graphs, d.synthesis.gains, model=model, settings=s)
-    H = d.analysis.graphs[0].H.toarray()
+    H = d.analysis.graphs[0].dense_H()
     r = np.array(top.formation)
     p_init = tr.p[0]
     for c in range(5):
         e0 = np.zeros((top.n_followers, 3))
         e0[:, 2] = CONST_D[c]  # p̂ = p, v̂ = v = 0, d̂ = 0
-        eps0 = np.c_[p_init[:, c] - LEADER_P0[c] - r[:, c], np.full(top.n_followers, -LEADER_V0[c])]
+        eps0 = np.c_[p_init[:, c] - tr.p0[0, c] - r[:, c], np.full(top.n_followers, -tr.v0[0, c])]
         for k in (100, 250, 400):  # samples at 1, 2.5, 4 s
             e, eps = cascade_prediction(H, d.synthesis.L_s, d.synthesis.K_s, e0.ravel(), eps0.ravel(), tr.t[k])
             scale = np.abs(eps0).max() + abs(CONST_D[c]) + 1e-3
@@ -60,7 +62,7 @@ def test_linear_and_nonlinear_agree_with_a_matched_plant():
     (η, ν) in the other, so they agree to its truncation error, O(dt⁴): tolerance 1e-6."""
     top = load_topology(CONFIGS / "paper_switching.yaml")
     d = design(top)
-    s = VerifySettings(duration=6.0, dt=2e-3)
+    s = VerifySettings(duration=6.0, dt=2e-3, integrator="rk4")
     lin, non = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, (Run("linear", "deso"), Run("nonlinear", "deso")), settings=s)
     for name in ("p", "v", "d", "u"):
         np.testing.assert_allclose(getattr(non, name), getattr(lin, name), rtol=0, atol=1e-6)
@@ -90,7 +92,7 @@ def test_baseline_has_no_observer_and_keeps_an_offset():
     s = VerifySettings(duration=25.0, dt=2e-3, disturbance=(DisturbanceTerm("constant", CONST_D),))
     tr = simulate(top, d.analysis.graphs, d.synthesis.gains, law="baseline", settings=s)
     assert tr.x_hat is None
-    H = d.analysis.graphs[0].H.toarray()
+    H = d.analysis.graphs[0].dense_H()
     expected = -np.linalg.solve(H, np.tile(CONST_D, (4, 1))) / d.synthesis.K_s[0]
     np.testing.assert_allclose(tr.p[-1] - tr.p0[-1], expected, rtol=1e-4, atol=1e-6)
 

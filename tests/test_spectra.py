@@ -34,7 +34,7 @@ def test_example1_exact():
 
 
 def test_example1_structure_matrices():
-    H = mode_graph(load_topology(CONFIGS / "example1.yaml").modes[0], 4).H.toarray()
+    H = mode_graph(load_topology(CONFIGS / "example1.yaml").modes[0], 4).dense_H()
     np.testing.assert_array_equal(H, [[2, -1, 0, 0], [-1, 1, 0, 0], [0, 0, 1, -1], [0, 0, -1, 1]])
 
 
@@ -60,7 +60,7 @@ def graphs(draw, max_n=9, reachable=False):
     mode = Mode("m", edges, tuple((i, 1.0) for i in sorted(pins)))
     if reachable:  # pin the smallest node of every unpinned component
         g = mode_graph(mode, n)
-        pins |= {c.nodes[0] for c in g.components if not c.pinned}
+        pins |= {int(c.nodes[0]) for c in g.components if not c.pinned}
         mode = Mode("m", edges, tuple((i, draw(weight)) for i in sorted(pins)))
     return mode, n
 
@@ -69,10 +69,10 @@ def graphs(draw, max_n=9, reachable=False):
 @given(graphs(reachable=True))
 def test_reachable_graph_has_positive_definite_H(case):
     mode, n = case
-    H = mode_graph(mode, n).H.toarray()
+    H = mode_graph(mode, n).dense_H()
     np.testing.assert_array_equal(H, H.T)
     assert np.linalg.eigvalsh(H)[0] > 1e-9  # Lemma 3 (a weight ≥ 0.1 keeps this far from rounding)
-    assert mode_graph(mode, n).unreachable == ()
+    assert mode_graph(mode, n).unreachable.size == 0
 
 
 @settings(max_examples=150, deadline=None)
@@ -83,7 +83,7 @@ def test_one_zero_eigenvalue_per_unpinned_component(case):
     spec = mode_spectrum(g, tuple(str(i) for i in range(n)))
     unpinned = sum(not c.pinned for c in g.components)
     # Independent count: zero eigenvalues of the whole H by dense eigvalsh, relative to its scale.
-    lam = np.linalg.eigvalsh(g.H.toarray())
+    lam = np.linalg.eigvalsh(g.dense_H())
     scale = max(1.0, np.abs(lam).max())
     assert int(np.sum(np.abs(lam) < 1e-9 * scale)) == unpinned == spec.zero_count
     np.testing.assert_allclose(spec.eigenvalues, lam, atol=1e-9 * scale)
@@ -107,7 +107,7 @@ def test_relabelling_permutes_H_and_keeps_spectrum(case, rnd):
         tuple(sorted((min(perm[i], perm[j]), max(perm[i], perm[j]), w) for i, j, w in mode.edges)),
         tuple(sorted((perm[i], w) for i, w in mode.pins)),
     )
-    H, H2 = mode_graph(mode, n).H.toarray(), mode_graph(relabelled, n).H.toarray()
+    H, H2 = mode_graph(mode, n).dense_H(), mode_graph(relabelled, n).dense_H()
     P = np.zeros((n, n))
     P[perm, range(n)] = 1.0  # P e_i = e_perm[i]
     np.testing.assert_allclose(H2, P @ H @ P.T, atol=0)

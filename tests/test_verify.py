@@ -9,9 +9,10 @@ import pytest
 
 from conftest import CONFIGS, DATA, TWO_MODE_COUNTEREXAMPLE
 from uuvsynth.certificate import design
-from uuvsynth.config import DisturbanceTerm, Thresholds, VerifySettings, load_topology, override_verify, parse_topology
+from uuvsynth.config import load_topology, parse_topology
+from uuvsynth.scenario import DisturbanceTerm, Thresholds, VerifySettings, override_verify
 from uuvsynth.errors import SimulationError
-from uuvsynth.verify import error_norms, verify
+from uuvsynth.verify import verify
 
 
 @pytest.fixture(scope="module")
@@ -34,19 +35,32 @@ def test_paper_switching_passes_in_both_models(paper_run):
     assert v.models[1].deso.peak_tau is not None and len(v.models[1].deso.peak_tau) == 5
 
 
-@pytest.mark.parametrize("path", [p for p in sorted(CONFIGS.glob("*.yaml")) if p.name != "example1.yaml"],
-                         ids=lambda p: p.name)
-def test_every_shipped_config_passes_its_own_verify(path):
+IDEALISED = [p for p in sorted(CONFIGS.glob("*.yaml")) if p.name not in ("example1.yaml", "paper_switching_realistic.yaml")]
+
+
+@pytest.mark.parametrize("path", IDEALISED, ids=lambda p: p.name)
+def test_every_idealised_shipped_config_passes_its_own_verify(path):
     """Linear model (equal to the matched 5-DOF vehicle, see test_simulate), default 30 s scenario."""
     top = load_topology(path)
     v = verify(top, design(top).synthesis.gains, override_verify(top.verify, model="linear"))
     assert v.passed, v.failures
 
 
+def test_realistic_config_fails_and_the_comparison_law_holds():
+    """README, "Verifying for real vehicles": with held, late, lossy estimates the DESO drifts by
+    metres while the law (101), which exchanges no estimates, holds its position."""
+    top = load_topology(CONFIGS / "paper_switching_realistic.yaml")
+    v = verify(top, design(top).synthesis.gains, override_verify(top.verify, model="linear", duration=60.0))
+    assert not v.passed and v.exit_code == 1
+    m = v.models[0]
+    assert m.deso.e_p > top.verify.thresholds.e_p > m.baseline.e_p
+    assert any(f.startswith("linear: DESO e_p") for f in v.failures)
+
+
 def test_paper_estimate_follows_the_step_at_15s(paper_run):
     _, v = paper_run
     tr = next(t for t in v.trajectories if t.model == "nonlinear" and t.law == "deso")
-    e_d = error_norms(tr)["e_d"]
+    e_d = tr.series.e_d
     just_after = (tr.t > 15.0) & (tr.t < 15.5)
     before = (tr.t > 13.0) & (tr.t < 15.0)
     late = tr.t > 25.0
@@ -64,7 +78,7 @@ def test_rejected_schedule_fails_verify_because_errors_grow(counterexample):
     assert not d.certificate.certified
     s = VerifySettings(model="linear", duration=30.0, dt=5e-3, baseline=False,
                        disturbance=(DisturbanceTerm("constant", (0.2, 0.15, 0.1, 0.02, 0.02)),))
-    v = verify(counterexample, d.synthesis.gains, s)
+    v = verify(counterexample, d.synthesis.gains, s, record=True)
     assert not v.passed and v.exit_code == 1
     tr = v.trajectories[0]
     e = np.sqrt(((tr.p - tr.x_hat[..., 0]) ** 2 + (tr.v - tr.x_hat[..., 1]) ** 2
@@ -74,7 +88,7 @@ def test_rejected_schedule_fails_verify_because_errors_grow(counterexample):
     idx = [int(np.argmin(np.abs(tr.t - kk * period))) for kk in k]
     slope = np.polyfit(k, np.log(e[idx]), 1)[0]
     assert slope == pytest.approx(np.log(d.certificate.monodromy.rho_obs), rel=0.05)
-    e_p = error_norms(tr)["e_p"]
+    e_p = tr.series.e_p
     assert e_p[-1] > 10 * e_p[len(tr.t) // 3]
 
 
@@ -85,7 +99,7 @@ def test_certified_dwell_of_the_same_set_converges():
     assert d.certificate.certified
     v = verify(top, d.synthesis.gains, VerifySettings(model="linear", duration=40.0, dt=5e-3, baseline=False,
                                                      disturbance="none"))
-    e = error_norms(v.trajectories[0])["e_p"]
+    e = v.trajectories[0].series.e_p
     assert e[-1] < 1e-2 * e[0]  # ρ is close to 1 at this dwell, so convergence is slow
     assert e[-len(e) // 4:].max() < e[: len(e) // 4].max()
 

@@ -2,7 +2,8 @@
 
 The pipeline, one module per stage (imports go one way)::
 
-    config → topology → spectra → synthesis → certificate → models → simulate → verify → report → cli
+    yamlio → config (+ scenario) → topology → spectra → synthesis → certificate
+           → models → actuators → impairments → closedloop → simulate → verify → report → cli
 
 Quick start::
 
@@ -12,26 +13,45 @@ Quick start::
     d.synthesis.L_s, d.synthesis.K_s, d.certificate.certified, d.certificate.monodromy
     v = uuvsynth.verify(top, d.synthesis.gains)      # closed loop, linear and 5-DOF
     v.passed, v.models[1].deso.e_p
+
+Names are imported on first use, so ``import uuvsynth`` stays light: cvxpy is loaded only when a
+design is synthesised, matplotlib only for figures.
 """
 
-from .certificate import Certificate, Check, Design, DwellMap, Monodromy, certify, design, dwell_map, monodromy
-from .config import (DesignSettings, Topology, VerifySettings, load_topology, override_design, override_verify,
-                     parse_topology)
-from .errors import ConfigError, InfeasibleError, SimulationError, SolverError, TopologyError, UuvsynthError
-from .report import gains_document, load_gains
-from .spectra import Analysis, analyze, check_assumptions
-from .models import Plant, VehicleParameters
-from .simulate import Run, Trajectory, simulate, simulate_runs
-from .synthesis import Gains, Synthesis, synthesize
-from .verify import Verification, verify
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Analysis", "Certificate", "Check", "ConfigError", "Design", "DesignSettings", "DwellMap", "Gains",
-    "InfeasibleError", "Monodromy", "Plant", "Run", "SimulationError", "SolverError", "Synthesis",
-    "Topology", "TopologyError", "Trajectory", "UuvsynthError", "VehicleParameters", "Verification",
-    "VerifySettings", "analyze", "certify", "check_assumptions", "design", "dwell_map", "gains_document",
-    "load_gains", "load_topology", "monodromy", "override_design", "override_verify", "parse_topology",
-    "simulate", "simulate_runs", "synthesize", "verify",
-]
+_EXPORTS = {
+    "actuators": ("Actuators",),
+    "certificate": ("Certificate", "Check", "Design", "DwellMap", "Monodromy", "certify", "design", "dwell_map",
+                    "monodromy"),
+    "config": ("DesignSettings", "Topology", "load_topology", "override_design", "parse_topology"),
+    "errors": ("ConfigError", "InfeasibleError", "SimulationError", "SolverError", "TopologyError", "UuvsynthError"),
+    "models": ("Plant", "VehicleParameters"),
+    "report": ("gains_document", "load_gains"),
+    "scenario": ("ActuatorSettings", "CommsSettings", "SensingSettings", "StartSettings", "Thresholds",
+                 "VerifySettings", "override_verify"),
+    "simulate": ("Run", "Trajectory", "simulate", "simulate_runs"),
+    "spectra": ("Analysis", "analyze", "check_assumptions"),
+    "synthesis": ("Gains", "Synthesis", "synthesize"),
+    "verify": ("Verification", "verify"),
+}
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'uuvsynth' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

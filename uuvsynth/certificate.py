@@ -21,7 +21,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 
 from .config import DesignSettings, Topology
 from .errors import SolverError
@@ -143,16 +142,16 @@ def controller_blocks(K_s: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return A_0s[None] + np.asarray(lam)[:, None, None] * np.outer(B_0s[:, 0], K_s)[None]
 
 
-def observer_error_matrix(H: sp.spmatrix, L_s: np.ndarray) -> np.ndarray:
-    """``I_N ⊗ A_s − H ⊗ L_s C_s`` of (59) for one channel, shape (3N, 3N), node-major."""
+def observer_error_matrix(H: np.ndarray, L_s: np.ndarray) -> np.ndarray:
+    """``I_N ⊗ A_s − H ⊗ L_s C_s`` of (59) for one channel, shape (3N, 3N), node-major; H dense."""
     n = H.shape[0]
-    return np.kron(np.eye(n), A_s) - sp.kron(H, np.outer(L_s, C_s[0])).toarray()
+    return np.kron(np.eye(n), A_s) - np.kron(H, np.outer(L_s, C_s[0]))
 
 
-def controller_error_matrix(H: sp.spmatrix, K_s: np.ndarray) -> np.ndarray:
-    """``I_N ⊗ A_0s + H ⊗ B_0s K_s`` of (61) for one channel, shape (2N, 2N), node-major."""
+def controller_error_matrix(H: np.ndarray, K_s: np.ndarray) -> np.ndarray:
+    """``I_N ⊗ A_0s + H ⊗ B_0s K_s`` of (61) for one channel, shape (2N, 2N), node-major; H dense."""
     n = H.shape[0]
-    return np.kron(np.eye(n), A_0s) + sp.kron(H, np.outer(B_0s[:, 0], K_s)).toarray()
+    return np.kron(np.eye(n), A_0s) + np.kron(H, np.outer(B_0s[:, 0], K_s))
 
 
 def _radius(M: np.ndarray) -> np.ndarray:
@@ -164,7 +163,7 @@ def _transitions(graphs: tuple[Graph, ...], sequence, L_s, K_s, dwell: np.ndarra
     """expm of each sequence entry's error matrices, for each dwell in ``dwell`` (shape (G, k))."""
     obs, ctl = [], []
     for k, mode in enumerate(sequence):
-        H = graphs[mode].H
+        H = graphs[mode].dense_H()
         tau = dwell[:, k][:, None, None]
         obs.append(sla.expm(observer_error_matrix(H, L_s)[None] * tau))
         ctl.append(sla.expm(controller_error_matrix(H, K_s)[None] * tau))

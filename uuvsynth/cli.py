@@ -16,19 +16,30 @@ import time
 from pathlib import Path
 
 import click
-import numpy as np
 
-from . import report
-from .certificate import design as run_design
-from .certificate import dwell_map
-from .config import FORMULATIONS, MODELS, OBJECTIVES, SOLVERS, load_topology, override_design, override_verify
+from .config import FORMULATIONS, OBJECTIVES, SOLVERS, load_topology, override_design
 from .errors import ConfigError, UuvsynthError
-from .spectra import analyze as run_analyze
-from .spectra import check_assumptions
-from .synthesis import synthesize
-from .verify import verify as run_verify
+from .scenario import ACTUATOR_PRESETS, INTEGRATORS, MODELS, override_verify
 
 EXIT_INTERNAL = 70  # not in SPEC B3: a bug in uuvsynth, never a property of the input
+EXIT_USAGE = 2
+
+
+class _Cli(click.Group):
+    """The command group, with click's usage errors as one line (and exit 2) like every other error."""
+
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            code = super().main(*args, standalone_mode=False, **kwargs)
+        except click.ClickException as exc:
+            click.echo(f"uuvsynth: error: {exc.format_message()}", err=True)
+            sys.exit(EXIT_USAGE)
+        except click.Abort:
+            click.echo("uuvsynth: aborted", err=True)
+            sys.exit(1)
+        sys.exit(code or 0)
 
 
 def _guarded(fn):
@@ -73,10 +84,12 @@ def _design_options(fn):
 
 
 def _echo_json(doc) -> None:
-    click.echo(report.dumps(doc), nl=False)
+    from .report import dumps
+
+    click.echo(dumps(doc), nl=False)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(cls=_Cli, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(package_name="uuvsynth")
 def main() -> None:
     """Design and certify DESO consensus controllers for fleets of UUVs.
@@ -102,6 +115,9 @@ def design(topology, output, as_json, **overrides):
 
     Exit 0 when certified, 1 when the gains were written but are not certified.
     """
+    from . import report
+    from .certificate import design as run_design
+
     top = load_topology(topology)
     settings = override_design(top.design, **{k: (v.upper() if k == "solver" and v else v) for k, v in overrides.items()})
     d = run_design(top, settings)
@@ -129,6 +145,9 @@ def certify(topologies, as_json, junit):
     The exit code is the worst over the files (0 all certified, 1 some not certified, 2/3 errors).
     Nothing is written except the JUnit file.
     """
+    from . import report
+    from .certificate import design as run_design
+
     batch = report.Report()
     for path in topologies:
         start = time.perf_counter()
@@ -167,6 +186,14 @@ def analyze(topology, as_json, with_map, dwell_range, points):
 
     Exit 0 when the assumption holds, 2 (after printing the analysis) when it does not.
     """
+    import numpy as np
+
+    from . import report
+    from .certificate import dwell_map
+    from .spectra import analyze as run_analyze
+    from .spectra import check_assumptions
+    from .synthesis import synthesize
+
     top = load_topology(topology)
     analysis = run_analyze(top)
     doc = report.analysis_document(analysis)
@@ -217,6 +244,8 @@ class _ProgressBar:
 Examples:
   uuvsynth verify configs/paper_switching.yaml
   uuvsynth verify configs/paper_switching.yaml --gains paper_switching.gains.yaml --plots plots/
+  uuvsynth verify configs/paper_switching.yaml --sensing-rate 10 --noise 0.05 --delay 0.3 --loss 0.1
+  uuvsynth verify configs/paper_switching_realistic.yaml --actuators none     # the same, unlimited thrust
   uuvsynth verify configs/ring8.yaml --model linear --duration 10 --json
   uuvsynth verify configs/paper_fixed.yaml --uncertainty 3 --no-baseline --save run.npz""")
 @click.argument("topology", type=click.Path(dir_okay=False))
@@ -225,22 +254,46 @@ Examples:
                    "Default: design the gains now.")
 @click.option("--model", type=click.Choice(MODELS), help="Plant: double integrator, 5-DOF vehicle, or both.")
 @click.option("--duration", type=float, help="Simulated time (s).")
-@click.option("--dt", type=float, help="RK4 time step (s); dwell times and disturbance steps must be multiples.")
-@click.option("--seed", type=int, help="Seed of the initial positions and of random-order schedules.")
+@click.option("--dt", type=float, help="Time grid (s): dwell times and disturbance steps must be multiples; "
+                                      "the RK4 step of --integrator rk4.")
+@click.option("--integrator", type=click.Choice(INTEGRATORS),
+              help="auto: RK4 with the step chosen from the closed-loop spectrum (default); rk4: RK4 at --dt.")
+@click.option("--record-dt", type=float, help="Interval of the records the metrics and figures use (s).")
+@click.option("--seed", type=int, help="Seed of the initial positions, noise, packet loss and random-order schedules.")
 @click.option("--uncertainty", type=float, help="True C, D, g of the vehicle = factor × nominal.")
+@click.option("--sensing-rate", type=float, help="Relative-position sampling rate (Hz); overrides verify.sensing.rate.")
+@click.option("--noise", type=float, help="1σ noise of each relative-position measurement on x, y, z (m).")
+@click.option("--delay", type=float, help="Transit time of the neighbours' estimates (s).")
+@click.option("--loss", type=float, help="Probability that a packet on a link is lost, in [0, 1).")
+@click.option("--actuators", type=click.Choice(("none",) + ACTUATOR_PRESETS),
+              help="Actuator limits: a preset, or none (unlimited thrust); overrides verify.actuators.")
 @click.option("--no-baseline", is_flag=True, help="Skip the comparison law (101).")
 @click.option("--plots", "plots_dir", type=click.Path(file_okay=False), help="Write the PNG figures here (plot extra).")
 @click.option("--save", type=click.Path(dir_okay=False), help="Write every trajectory to this NPZ file.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @_guarded
-def verify(topology, gains_path, model, duration, dt, seed, uncertainty, no_baseline, plots_dir, save, as_json):
+def verify(topology, gains_path, model, duration, dt, integrator, record_dt, seed, uncertainty, sensing_rate, noise,
+           delay, loss, actuators, no_baseline, plots_dir, save, as_json):
     """Simulate the fleet in closed loop and check the metrics against the thresholds.
 
-    Exit 0 when every check passes, 1 when one fails, 4 when a simulation breaks down.
+    Impairments (sampled noisy sensing, delayed lossy comms, actuator limits) come from the file's
+    verify: section; the options override it. Exit 0 when every check passes, 1 when one fails, 4
+    when a simulation breaks down.
     """
+    import numpy as np
+
+    from . import report
+    from .certificate import design as run_design
+    from .certificate import dwell_map
+    from .spectra import analyze as run_analyze
+    from .spectra import check_assumptions
+    from .verify import verify as run_verify
+
     top = load_topology(topology)
-    settings = override_verify(top.verify, model=model, duration=duration, dt=dt, seed=seed,
-                               uncertainty=uncertainty, baseline=False if no_baseline else None)
+    settings = override_verify(top.verify, model=model, duration=duration, dt=dt, integrator=integrator,
+                               record_dt=record_dt, seed=seed,
+                               uncertainty=uncertainty, baseline=False if no_baseline else None,
+                               sensing_rate=sensing_rate, noise=noise, delay=delay, loss=loss, actuators=actuators)
     analysis = run_analyze(top)
     check_assumptions(analysis)
     if gains_path:
@@ -255,7 +308,7 @@ def verify(topology, gains_path, model, duration, dt, seed, uncertainty, no_base
         require_matplotlib()  # fail on a missing matplotlib before a long simulation, not after
     bar = _ProgressBar("simulating")
     try:
-        v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar)
+        v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar, record=bool(plots_dir or save))
     finally:
         bar.close()
     if save:

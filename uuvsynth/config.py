@@ -12,25 +12,23 @@ from __future__ import annotations
 
 import difflib
 import hashlib
-import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from .errors import ConfigError
+from .scenario import VerifySettings, parse_verify
+from .yamlio import N_DOF, Reader, join, kind, read_yaml
 
 SCHEMA = "uuvsynth/topology/1"
-N_DOF = 5  # output channels per vehicle: x, y, z, θ, ψ (SPEC A2)
 DOF_NAMES = ("x", "y", "z", "theta", "psi")
 
 OBJECTIVES = ("min-gain", "feasibility")
 FORMULATIONS = ("channel", "full")
 SOLVERS = ("CLARABEL", "SCS")
 ORDERS = ("cyclic", "random")
-MODELS = ("linear", "nonlinear", "both")
-DISTURBANCE_KINDS = ("constant", "step", "sinusoid")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -112,47 +110,6 @@ class DesignSettings:
 
 
 @dataclass(frozen=True)
-class DisturbanceTerm:
-    """One additive term of a custom disturbance profile, in output space (m/s², rad/s²).
-
-    ``constant``: ``value`` for all t; ``step``: ``value`` from ``time`` on; ``sinusoid``:
-    ``value · sin(frequency · t + phase)`` with ``frequency`` in rad/s.
-    ``followers`` restricts the term to some followers (0-based indices); None means all.
-    """
-
-    kind: str
-    value: tuple[float, ...]
-    time: float = 0.0
-    frequency: float = 0.0
-    phase: float = 0.0
-    followers: tuple[int, ...] | None = None
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """Pass/fail thresholds of ``verify`` (SPEC B4)."""
-
-    e_p: float = 0.05
-    e_v: float = 0.05
-    e_d: float = 0.1
-    baseline_ratio: float = 5.0
-
-
-@dataclass(frozen=True)
-class VerifySettings:
-    """The ``verify:`` section (SPEC B1/B4)."""
-
-    model: str = "both"
-    duration: float = 30.0
-    dt: float = 1.0e-3
-    seed: int = 0
-    baseline: bool = True
-    disturbance: str | tuple[DisturbanceTerm, ...] = "paper"
-    uncertainty: float = 1.0
-    thresholds: Thresholds = field(default_factory=Thresholds)
-
-
-@dataclass(frozen=True)
 class Topology:
     """A parsed topology file.
 
@@ -199,140 +156,11 @@ class Topology:
 
 
 # --------------------------------------------------------------------------------------------------
-# Strict YAML reading
-# --------------------------------------------------------------------------------------------------
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys (PyYAML silently keeps the last one)."""
-
-
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    seen: set = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", key_node.start_mark
-            )
-        seen.add(key)
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def read_yaml(path: str | Path) -> tuple[Any, bytes]:
-    """Read a YAML file strictly; return the document and the raw bytes.
-
-    Raises
-    ------
-    ConfigError
-        The file cannot be read or is not valid YAML (message has the line number).
-    """
-    label = str(path)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"{label}: file not found") from None
-    except OSError as exc:
-        raise ConfigError(f"{label}: cannot read file ({exc.strerror})") from None
-    try:
-        doc = yaml.load(raw.decode("utf-8"), Loader=_StrictLoader)
-    except UnicodeDecodeError:
-        raise ConfigError(f"{label}: not a UTF-8 text file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else "top level"
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{label}: {where}: invalid YAML ({problem}); fix the syntax") from None
-    return doc, raw
-
-
-class _Reader:
-    """Validation helpers that know the file name and build one-line messages with YAML paths."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, path: str, message: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {path or 'top level'}: {message}")
-
-    def mapping(self, node: Any, path: str, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> dict:
-        if not isinstance(node, dict):
-            what = " (a topology file starts with 'followers:')" if not path else ""
-            raise self.fail(path, f"expected a mapping{what}, got {_kind(node)}")
-        for key in node:
-            if not isinstance(key, str) or key not in allowed:
-                hint = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
-                did = f"; did you mean '{hint[0]}'?" if hint else f" (allowed: {', '.join(allowed)})"
-                raise self.fail(_join(path, str(key)), f"unknown key '{key}'{did}")
-        for key in required:
-            if key not in node:
-                raise self.fail(path, f"missing required key '{key}'")
-        return node
-
-    def number(self, node: Any, path: str, *, minimum: float | None = None, strict: bool = True) -> float:
-        """A finite real; ``minimum`` with ``strict`` means ``> minimum``, else ``>= minimum``."""
-        if isinstance(node, bool) or not isinstance(node, (int, float)):
-            raise self.fail(path, f"expected a number, got {_kind(node)}")
-        value = float(node)
-        if not math.isfinite(value):
-            raise self.fail(path, f"must be finite, got {node}")
-        if minimum is not None and (value <= minimum if strict else value < minimum):
-            op = ">" if strict else ">="
-            raise self.fail(path, f"must be {op} {minimum:g}, got {node}")
-        return value
-
-    def boolean(self, node: Any, path: str) -> bool:
-        if not isinstance(node, bool):
-            raise self.fail(path, f"expected true or false, got {_kind(node)}")
-        return node
-
-    def choice(self, node: Any, path: str, choices: tuple[str, ...], *, upper: bool = False) -> str:
-        value = node.upper() if upper and isinstance(node, str) else node
-        if value not in choices:
-            raise self.fail(path, f"must be one of {', '.join(choices)}, got {node!r}")
-        return value
-
-    def sequence(self, node: Any, path: str, *, nonempty: bool = False) -> list:
-        if not isinstance(node, list):
-            raise self.fail(path, f"expected a list, got {_kind(node)}")
-        if nonempty and not node:
-            raise self.fail(path, "must not be empty")
-        return node
-
-    def vector(self, node: Any, path: str, length: int = N_DOF) -> tuple[float, ...]:
-        items = self.sequence(node, path)
-        if len(items) != length:
-            raise self.fail(path, f"expected {length} numbers [x, y, z, theta, psi], got {len(items)}")
-        return tuple(self.number(v, f"{path}[{k}]") for k, v in enumerate(items))
-
-
-def _kind(node: Any) -> str:
-    if node is None:
-        return "nothing (null)"
-    if isinstance(node, bool):
-        return f"a boolean ({node})"
-    if isinstance(node, dict):
-        return "a mapping"
-    if isinstance(node, list):
-        return "a list"
-    if isinstance(node, str):
-        return f"the string {node!r}"
-    return f"{type(node).__name__} {node!r}"
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-# --------------------------------------------------------------------------------------------------
 # Sections
 # --------------------------------------------------------------------------------------------------
 
 
-def _followers(r: _Reader, node: Any) -> tuple[str, ...]:
+def _followers(r: Reader, node: Any) -> tuple[str, ...]:
     if isinstance(node, int) and not isinstance(node, bool):
         if node < 1:
             raise r.fail("followers", f"need at least one follower, got {node}")
@@ -341,30 +169,23 @@ def _followers(r: _Reader, node: Any) -> tuple[str, ...]:
     names: list[str] = []
     for k, item in enumerate(items):
         if isinstance(item, bool) or not isinstance(item, (str, int)) or str(item).strip() == "":
-            raise r.fail(f"followers[{k}]", f"a follower name must be a non-empty string, got {_kind(item)}")
+            raise r.fail(f"followers[{k}]", f"a follower name must be a non-empty string, got {kind(item)}")
         if str(item) in names:
             raise r.fail(f"followers[{k}]", f"duplicate follower '{item}'; give each follower once")
         names.append(str(item))
     return tuple(names)
 
 
-def _follower_ref(r: _Reader, node: Any, path: str, followers: tuple[str, ...]) -> int:
-    if isinstance(node, bool) or not isinstance(node, (str, int)) or str(node) not in followers:
-        shown = ", ".join(followers) if len(followers) <= 12 else f"{followers[0]} … {followers[-1]}"
-        raise r.fail(path, f"unknown follower {node!r} (followers are {shown})")
-    return followers.index(str(node))
-
-
-def _mode(r: _Reader, node: Any, path: str, name: str, followers: tuple[str, ...]) -> Mode:
+def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]) -> Mode:
     r.mapping(node, path, ("edges", "leader"))
     edges: dict[tuple[int, int], float] = {}
-    for k, edge in enumerate(r.sequence(node.get("edges", []), _join(path, "edges"))):
-        epath = f"{_join(path, 'edges')}[{k}]"
+    for k, edge in enumerate(r.sequence(node.get("edges", []), join(path, "edges"))):
+        epath = f"{join(path, 'edges')}[{k}]"
         items = r.sequence(edge, epath)
         if len(items) not in (2, 3):
             raise r.fail(epath, f"an edge is [a, b] or [a, b, weight], got {len(items)} items")
-        i = _follower_ref(r, items[0], f"{epath}[0]", followers)
-        j = _follower_ref(r, items[1], f"{epath}[1]", followers)
+        i = r.follower(items[0], f"{epath}[0]", followers)
+        j = r.follower(items[1], f"{epath}[1]", followers)
         if i == j:
             raise r.fail(epath, f"self-loop on '{followers[i]}'; an edge joins two different followers")
         w = r.number(items[2], f"{epath}[2]", minimum=0.0) if len(items) == 3 else 1.0
@@ -377,15 +198,15 @@ def _mode(r: _Reader, node: Any, path: str, name: str, followers: tuple[str, ...
             )
         edges[key] = w
     pins: dict[int, float] = {}
-    lpath = _join(path, "leader")
+    lpath = join(path, "leader")
     leader = node.get("leader", [])
     if isinstance(leader, dict):
         for key, w in leader.items():
-            i = _follower_ref(r, key, f"{lpath}.{key}", followers)
+            i = r.follower(key, f"{lpath}.{key}", followers)
             pins[i] = r.number(w, f"{lpath}.{key}", minimum=0.0)
     else:
         for k, item in enumerate(r.sequence(leader, lpath)):
-            i = _follower_ref(r, item, f"{lpath}[{k}]", followers)
+            i = r.follower(item, f"{lpath}[{k}]", followers)
             if i in pins:
                 raise r.fail(f"{lpath}[{k}]", f"follower '{followers[i]}' is pinned twice")
             pins[i] = 1.0
@@ -396,7 +217,7 @@ def _mode(r: _Reader, node: Any, path: str, name: str, followers: tuple[str, ...
     )
 
 
-def _schedule(r: _Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
+def _schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
     r.mapping(node, "schedule", ("sequence", "dwell", "order"), required=("dwell",))
     names = [m.name for m in modes]
     seq_node = node.get("sequence", names)
@@ -421,7 +242,7 @@ def _schedule(r: _Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
     return Schedule(sequence=tuple(sequence), dwell=dwell, order=order)
 
 
-def _design(r: _Reader, node: Any) -> DesignSettings:
+def _design(r: Reader, node: Any) -> DesignSettings:
     d = r.mapping(node, "design", tuple(DesignSettings.__dataclass_fields__))
     base = DesignSettings()
     tol = r.number(d.get("tolerance", base.tolerance), "design.tolerance", minimum=0.0)
@@ -437,66 +258,6 @@ def _design(r: _Reader, node: Any) -> DesignSettings:
         solver=r.choice(d.get("solver", base.solver), "design.solver", SOLVERS, upper=True),
         tolerance=tol,
     )
-
-
-def _disturbance(r: _Reader, node: Any, followers: tuple[str, ...]) -> str | tuple[DisturbanceTerm, ...]:
-    path = "verify.disturbance"
-    if isinstance(node, str):
-        return r.choice(node, path, ("paper", "none"))
-    terms = []
-    for k, item in enumerate(r.sequence(node, path, nonempty=True)):
-        tpath = f"{path}[{k}]"
-        t = r.mapping(item, tpath, ("type", "value", "time", "frequency", "phase", "followers"), required=("type", "value"))
-        kind = r.choice(t["type"], f"{tpath}.type", DISTURBANCE_KINDS)
-        allowed = {"constant": set(), "step": {"time"}, "sinusoid": {"frequency", "phase"}}[kind]
-        for key in ("time", "frequency", "phase"):
-            if key in t and key not in allowed:
-                raise r.fail(f"{tpath}.{key}", f"'{key}' does not apply to a {kind} term")
-        sel = None
-        if "followers" in t:
-            refs = r.sequence(t["followers"], f"{tpath}.followers", nonempty=True)
-            sel = tuple(_follower_ref(r, f, f"{tpath}.followers[{j}]", followers) for j, f in enumerate(refs))
-        terms.append(
-            DisturbanceTerm(
-                kind=kind,
-                value=r.vector(t["value"], f"{tpath}.value"),
-                time=r.number(t.get("time", 0.0), f"{tpath}.time", minimum=0.0, strict=False),
-                frequency=r.number(t.get("frequency", 0.0), f"{tpath}.frequency", minimum=0.0, strict=False),
-                phase=r.number(t.get("phase", 0.0), f"{tpath}.phase"),
-                followers=sel,
-            )
-        )
-    return tuple(terms)
-
-
-def _verify(r: _Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings:
-    v = r.mapping(node, "verify", tuple(VerifySettings.__dataclass_fields__))
-    base = VerifySettings()
-    duration = r.number(v.get("duration", base.duration), "verify.duration", minimum=0.0)
-    dt = r.number(v.get("dt", base.dt), "verify.dt", minimum=0.0)
-    seed = v.get("seed", base.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise r.fail("verify.seed", f"expected a non-negative integer, got {_kind(seed)}")
-    th = r.mapping(v.get("thresholds", {}), "verify.thresholds", tuple(Thresholds.__dataclass_fields__))
-    thresholds = Thresholds(
-        **{k: r.number(val, f"verify.thresholds.{k}", minimum=0.0) for k, val in th.items()}
-    )
-    return _check_verify(r, VerifySettings(
-        model=r.choice(v.get("model", base.model), "verify.model", MODELS),
-        duration=duration,
-        dt=dt,
-        seed=seed,
-        baseline=r.boolean(v.get("baseline", base.baseline), "verify.baseline"),
-        disturbance=_disturbance(r, v.get("disturbance", base.disturbance), followers),
-        uncertainty=r.number(v.get("uncertainty", base.uncertainty), "verify.uncertainty", minimum=0.0),
-        thresholds=thresholds,
-    ))
-
-
-def _check_verify(r: _Reader, v: VerifySettings) -> VerifySettings:
-    if v.dt > v.duration:
-        raise r.fail("verify.dt", f"time step {v.dt:g} s is longer than the duration {v.duration:g} s")
-    return v
 
 
 _TOP_KEYS = ("schema", "name", "followers", "edges", "leader", "modes", "schedule", "formation", "design", "verify")
@@ -519,8 +280,8 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     ConfigError
         Any violation of the schema, with the YAML path.
     """
-    r = _Reader(source)
-    top = r.mapping(doc, "", _TOP_KEYS, required=("followers",))
+    r = Reader(source)
+    top = r.mapping(doc, "", _TOP_KEYS, required=("followers",), what=" (a topology file starts with 'followers:')")
     if "schema" in top and top["schema"] != SCHEMA:
         raise r.fail("schema", f"unsupported schema {top['schema']!r}; this version reads {SCHEMA!r}")
     followers = _followers(r, top["followers"])
@@ -549,14 +310,14 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     formation = [[0.0] * N_DOF for _ in followers]
     offsets = top.get("formation", {})
     if not isinstance(offsets, dict):
-        raise r.fail("formation", f"expected a mapping of follower to [x, y, z, theta, psi], got {_kind(offsets)}")
+        raise r.fail("formation", f"expected a mapping of follower to [x, y, z, theta, psi], got {kind(offsets)}")
     for key, vec in offsets.items():
-        i = _follower_ref(r, key, f"formation.{key}", followers)
+        i = r.follower(key, f"formation.{key}", followers)
         formation[i] = list(r.vector(vec, f"formation.{key}"))
 
     name = top.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
-        raise r.fail("name", f"expected a non-empty string, got {_kind(name)}")
+        raise r.fail("name", f"expected a non-empty string, got {kind(name)}")
     if sha256 is None:
         sha256 = hashlib.sha256(yaml.safe_dump(doc, sort_keys=True).encode()).hexdigest()
     return Topology(
@@ -566,7 +327,7 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
         schedule=schedule,
         formation=tuple(tuple(row) for row in formation),
         design=_design(r, top.get("design", {})),
-        verify=_verify(r, top.get("verify", {}), followers),
+        verify=parse_verify(r, top.get("verify", {}), followers),
         source=source,
         sha256=sha256,
     )
@@ -582,31 +343,18 @@ def load_topology(path: str | Path) -> Topology:
     return parse_topology(doc, source=str(path), sha256=hashlib.sha256(raw).hexdigest())
 
 
-def _override(settings, parse, section: str, source: str, values: dict[str, Any], check=lambda r, s: s):
-    """Replace the given (non-None) fields of a settings dataclass, validated like the file's section;
-    ``check`` runs the section's cross-field checks on the merged result."""
-    given = {k: v for k, v in values.items() if v is not None}
-    r = _Reader(source)
-    try:
-        parsed = parse(r, given)
-        return check(r, replace(settings, **{k: getattr(parsed, k) for k in given}))
-    except ConfigError as exc:
-        # Name the option the user typed rather than a YAML path they did not write.
-        msg = str(exc)
-        for key in given:
-            msg = msg.replace(f"{section}.{key}", "--" + key.replace("_", "-"))
-        raise ConfigError(msg) from None
-
-
 def override_design(settings: DesignSettings, source: str = "command line", **values: Any) -> DesignSettings:
     """Replace fields of a :class:`DesignSettings`, validated like the file's ``design:`` section.
 
     ``None`` values are ignored, so CLI options that were not given leave the file's values.
     """
-    return _override(settings, _design, "design", source, values)
-
-
-def override_verify(settings: VerifySettings, source: str = "command line", **values: Any) -> VerifySettings:
-    """Replace scalar fields of a :class:`VerifySettings` (model, duration, dt, seed, baseline,
-    uncertainty), validated like the file's ``verify:`` section; ``None`` values are ignored."""
-    return _override(settings, lambda r, given: _verify(r, given, ()), "verify", source, values, _check_verify)
+    given = {k: v for k, v in values.items() if v is not None}
+    try:
+        parsed = _design(Reader(source), given)
+    except ConfigError as exc:
+        # Name the option the user typed rather than a YAML path they did not write.
+        msg = str(exc)
+        for key in given:
+            msg = msg.replace(f"design.{key}", "--" + key.replace("_", "-"))
+        raise ConfigError(msg) from None
+    return replace(settings, **{k: getattr(parsed, k) for k in given})

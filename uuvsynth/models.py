@@ -261,16 +261,33 @@ class ForceTerms:
 
 
 def feedback_linearization(nominal: Plant, eta: np.ndarray, nu: np.ndarray, u: np.ndarray,
-                           kin: Kinematics | None = None, terms: ForceTerms | None = None) -> np.ndarray:
+                           kin: Kinematics | None = None, terms: ForceTerms | None = None,
+                           jdot_nu: np.ndarray | None = None) -> np.ndarray:
     """``τ = M̂ J(η)⁻¹ (u − J̇ν) + Ĉ(ν)ν + D̂(ν)ν + ĝ(η)`` (SPEC A3, (23)–(48)), shape (n, 5).
 
     On a plant equal to ``nominal`` this gives ``η̈ = u`` exactly; any mismatch lands in the lumped
-    disturbance ``d`` of (48), which the DESO estimates. ``kin`` and ``terms`` may be passed when
-    the caller has them already (the simulator), else they are computed here.
+    disturbance ``d`` of (48), which the DESO estimates. ``kin``, ``terms`` and ``jdot_nu`` (``J̇ν``)
+    may be passed when the caller has them already (the simulator), else they are computed here.
     """
     kin = kin or Kinematics(eta)
     terms = terms or ForceTerms.of(nominal.params, eta, nu)
-    return nominal.params.M_diag * kin.inverse_apply(u - kin.dot_apply(nu)) + terms.total(nominal)
+    jdot_nu = kin.dot_apply(nu) if jdot_nu is None else jdot_nu
+    return nominal.params.M_diag * kin.inverse_apply(u - jdot_nu) + terms.total(nominal)
+
+
+def linearized_input(nominal: Plant, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray,
+                     kin: Kinematics | None = None, terms: ForceTerms | None = None,
+                     jdot_nu: np.ndarray | None = None) -> np.ndarray:
+    """The inverse of :func:`feedback_linearization`: the output-space input ``u`` that ``τ`` gives on
+    the nominal model, ``u = J(η) M̂⁻¹ (τ − Ĉν − D̂ν − ĝ) + J̇ν``, shape (n, 5).
+
+    With saturated actuators this is the input the vehicle really applied, which the DESO
+    integrates so that the saturation deficit is not mistaken for a disturbance (no windup).
+    """
+    kin = kin or Kinematics(eta)
+    terms = terms or ForceTerms.of(nominal.params, eta, nu)
+    jdot_nu = kin.dot_apply(nu) if jdot_nu is None else jdot_nu
+    return kin.apply((tau - terms.total(nominal)) / nominal.params.M_diag) + jdot_nu
 
 
 def acceleration(plant: Plant, eta: np.ndarray, nu: np.ndarray, tau: np.ndarray,

@@ -15,12 +15,13 @@ from .config import Topology
 from .errors import ConfigError
 from .report import write_atomic
 from .simulate import Trajectory
-from .verify import Verification, error_norms
+from .verify import Verification
 
 MAX_DISTURBANCE_FIGURES = 8  # one figure per follower (paper Fig. 6–9), for the first few followers
 _POS_UNITS = ("x (m)", "y (m)", "z (m)", "θ (rad)", "ψ (rad)")
 _VEL_UNITS = ("ẋ (m/s)", "ẏ (m/s)", "ż (m/s)", "θ̇ (rad/s)", "ψ̇ (rad/s)")
 _D_UNITS = ("d_x (m/s²)", "d_y (m/s²)", "d_z (m/s²)", "d_θ (rad/s²)", "d_ψ (rad/s²)")
+_TAU_UNITS = ("|X| (N)", "|Y| (N)", "|Z| (N)", "|M| (N m)", "|N| (N m)")
 _LAW = {"deso": "DESO (57)", "baseline": "comparison law (101)"}
 
 
@@ -91,10 +92,27 @@ def _tracking(plt, v: Verification) -> object:
     # stay visible where they coincide (matched plant).
     style = {"linear": dict(lw=4.0, alpha=0.35, ls="-"), "nonlinear": dict(lw=1.3, alpha=1.0, ls="--")}
     for tr in v.trajectories:
-        ax.semilogy(tr.t, np.maximum(error_norms(tr)["e_p"], 1e-6), color="C0" if tr.law == "deso" else "C3",
+        ax.semilogy(tr.t, np.maximum(tr.series.e_p, 1e-6), color="C0" if tr.law == "deso" else "C3",
                     label=f"{tr.model}, {_LAW[tr.law]}", **style[tr.model])
     ax.axhline(v.thresholds.e_p, color="k", lw=0.8, ls="--", label=f"threshold e_p = {v.thresholds.e_p:g} m")
     _finish(ax, "time (s)", "max_i ‖p_i − p_0 − r_i‖ (m, rad)", "tracking error")
+    return fig
+
+
+def _forces(plt, tr: Trajectory, limits) -> object:
+    """Peak |τ| over the fleet per DOF, demanded and applied, against the actuator limits."""
+    fig, axes = plt.subplots(5, 1, figsize=(8, 10), sharex=True)
+    for k, ax in enumerate(axes):
+        ax.semilogy(tr.t, np.maximum(tr.series.tau[:, k], 1e-6), color="C0", lw=1.2, label="demanded max_i |τ|")
+        ax.semilogy(tr.t, np.maximum(tr.series.tau_applied[:, k], 1e-6), color="C2", lw=1.0, ls="--",
+                    label="applied max_i |τ|")
+        if limits is not None:
+            ax.axhline(limits[k], color="k", lw=0.9, ls=":", label=f"limit {limits[k]:.3g}")
+        ax.set_ylabel(_TAU_UNITS[k])
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_title(f"generalised forces against the actuator limits ({_LAW[tr.law]})")
+    axes[-1].set_xlabel("time (s)")
     return fig
 
 
@@ -139,6 +157,8 @@ def write_plots(v: Verification, topology: Topology, directory: str | Path, dwel
         deso = next(tr for tr in runs if tr.law == "deso")
         for i, name in enumerate(topology.followers[:MAX_DISTURBANCE_FIGURES]):
             figures.append((f"{model}_disturbance_{name}.png", _disturbance(plt, deso, i, name)))
+        if deso.series.tau is not None:
+            figures.append((f"{model}_forces.png", _forces(plt, deso, v.actuators.limits)))
     figures.append(("tracking_error.png", _tracking(plt, v)))
     figures.append(("modes.png", _modes(plt, v.trajectories[0], topology)))
     if dwell_map is not None:

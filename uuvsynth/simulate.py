@@ -1,37 +1,42 @@
-"""Stage 7 — closed-loop simulation of a fleet: plant, DESO (55)–(56), laws (57)/(74) and (101).
+"""Stage 10 — closed-loop simulation of a fleet: scenario inputs, events, integration, records.
 
-The fleet state is one array shaped ``[vehicle, channel, component]`` = ``(N, 5, k)``:
-component 0 is the output ``p_i = η_i``, component 1 the plant's velocity (``v_i`` for the double
-integrator (49), body rates ``ν_i`` for the 5-DOF vehicle), and with the DESO components 2–4 are
-``p̂_i, v̂_i, d̂_i``. Graph terms are one product with H (dense for small fleets, sparse CSR for large
-ones), so no Python loop runs over vehicles.
+A simulation stacks its runs (plant model × law × realisation) in one :class:`ClosedLoop` and
+integrates them together on the time grid of ``verify.dt``. Everything that changes the
+right-hand side discontinuously is an *event* on that grid — mode switches, disturbance steps,
+sensing samples and packet deliveries (:mod:`uuvsynth.impairments`) — and so is every record
+instant; between events the integrator (:mod:`uuvsynth.integrate`) steps across and lands
+exactly on the next one. Within a segment the active mode, the step terms of the disturbance and
+the held network inputs are those of its first instant, so nothing is smeared across RK4 stages.
 
-Integration is fixed-step RK4. Switching instants and disturbance steps lie on the time grid (the
-input is rejected otherwise); within a step the active mode and every step term are those of the
-step's start, so a switch is never smeared across RK4 stages.
+The metrics' ingredients (error norms, peak inputs, saturation, closest approach) are computed at
+each record instant, per run; whole trajectories are stored only when asked (``record=True``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
-import scipy.sparse as sp
 
-from .config import N_DOF, DisturbanceTerm, Topology, VerifySettings
+from .actuators import Actuators, resolve
+from .closedloop import ClosedLoop, Extras, Leader, Run, Segment
+from .config import Topology
 from .errors import ConfigError, SimulationError
-from .models import (COS_THETA_MIN, NOMINAL, ForceTerms, Kinematics, Plant, acceleration, feedback_linearization,
-                     output_acceleration)
+from .impairments import Network
+from .integrate import StepPlan, fastest_rate, plan, rk4
+from .models import COS_THETA_MIN, NOMINAL, Plant
+from .scenario import DisturbanceTerm, LeaderSettings, StartSettings, VerifySettings
+from .spectra import largest_eigenvalue
 from .synthesis import Gains
 from .topology import Graph
+from .yamlio import N_DOF
 
-DENSE_LIMIT = 256  # up to this many followers H is applied as a dense matrix (faster for small N)
 GRID_TOL = 1e-6  # relative: how close τ/dt must be to an integer for an instant to lie on the grid
+PAIRWISE_LIMIT = 64  # vehicles (leader included): closest approach by all pairs up to this, KD-tree above
 
-# Default scenario (SPEC B4) [CHOICE]
-LEADER_P0 = np.array([5.0, 5.0, 5.0, 0.0, 0.0])  # m, m, m, rad, rad
-LEADER_V0 = np.array([0.5, 0.3, 0.05, 0.0, 0.02])  # m/s, rad/s
+__all__ = ["Disturbance", "InitialState", "Run", "Series", "Trajectory", "mode_signal", "paper_disturbance",
+           "simulate", "simulate_runs"]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -51,11 +56,16 @@ class Disturbance:
     steps: tuple[tuple[float, np.ndarray], ...] = ()
     sines: tuple[tuple[float, float, np.ndarray], ...] = ()
 
-    def value(self, t: float, t_left: float) -> np.ndarray:
+    def base(self, t_left: float) -> np.ndarray:
+        """Constant and step parts, which stay fixed between two grid events."""
         d = self.constant.copy()
         for t_s, a in self.steps:
             if t_left >= t_s:
                 d += a
+        return d
+
+    def value(self, t: float, t_left: float) -> np.ndarray:
+        d = self.base(t_left)
         for omega, phase, a in self.sines:
             d += np.sin(omega * t + phase) * a
         return d
@@ -98,7 +108,8 @@ def disturbance_for(settings: VerifySettings, n: int) -> Disturbance:
     return custom_disturbance(settings.disturbance, n)
 
 
-def _grid_steps(tau: float, dt: float, what: str) -> int:
+def grid_steps(tau: float, dt: float, what: str) -> int:
+    """``tau / dt`` as a whole number of steps, or a ConfigError naming ``what``."""
     k = tau / dt
     if abs(k - round(k)) > GRID_TOL * max(1.0, k) or round(k) < 1:
         raise ConfigError(f"verify.dt: {what} ({tau:g} s) is not a whole number of time steps of {dt:g} s; "
@@ -114,7 +125,7 @@ def mode_signal(topology: Topology, n_steps: int, dt: float, seed: int) -> np.nd
     sched = topology.schedule
     if sched is None:
         return np.zeros(n_steps, dtype=np.int64)
-    lengths = np.array([_grid_steps(t, dt, f"dwell of schedule entry {k}") for k, t in enumerate(sched.dwell)])
+    lengths = np.array([grid_steps(t, dt, f"dwell of schedule entry {k}") for k, t in enumerate(sched.dwell)])
     seq = np.array(sched.sequence)
     reps = int(np.ceil(n_steps / lengths.min())) + 1  # enough entries in the worst case
     if sched.order == "cyclic":
@@ -126,173 +137,215 @@ def mode_signal(topology: Topology, n_steps: int, dt: float, seed: int) -> np.nd
 
 @dataclass(frozen=True)
 class InitialState:
-    """Follower outputs at t = 0 (SPEC B4): positions uniform in [0, 10]³ m, θ = 0, ψ ~ U[−0.5, 0.5]."""
+    """Follower outputs at t = 0 (SPEC B4): positions uniform within ``±spread`` of each follower's
+    slot ``p_0(0) + r_i`` (default ``[0, 10]³`` m with zero offsets), ``θ = 0``, ``ψ`` within
+    ``±yaw`` of the leader's heading; everything else at rest."""
 
     p: np.ndarray  # (N, 5)
 
     @classmethod
-    def default(cls, n: int, seed: int) -> "InitialState":
+    def default(cls, n: int, seed: int, start: StartSettings = StartSettings(),
+                leader: LeaderSettings = LeaderSettings(), offsets: np.ndarray | None = None) -> "InitialState":
         rng = np.random.default_rng(seed)
+        centre = np.asarray(leader.start[:3]) + (0.0 if offsets is None else np.asarray(offsets)[:, :3])
         p = np.zeros((n, N_DOF))
-        p[:, :3] = rng.uniform(0.0, 10.0, size=(n, 3))
-        p[:, 4] = rng.uniform(-0.5, 0.5, size=n)
+        p[:, :3] = rng.uniform(centre - start.spread, centre + start.spread, size=(n, 3))
+        p[:, 4] = leader.start[4] + rng.uniform(-start.yaw, start.yaw, size=n)
         return cls(p)
 
 
 # --------------------------------------------------------------------------------------------------
-# Trajectory
+# Records
 # --------------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
+class Series:
+    """Per-sample measures of one run, each of shape (S,) (``tau*``: (S, 5)).
+
+    Attributes
+    ----------
+    e_p, e_v : ndarray
+        ``max_i ‖p_i − p_0 − r_i‖`` (m, rad) and ``max_i ‖v_i − v_0‖`` (m/s, rad/s).
+    e_d : ndarray or None
+        ``max_i ‖d_i − d̂_i‖`` (DESO runs), with ``d`` the disturbance the DESO has to estimate.
+    u_norm : ndarray
+        ``max_i ‖u_i‖`` of the commanded input.
+    tau, tau_applied : ndarray or None
+        ``max_i |τ_k|`` demanded and applied per DOF (nonlinear model).
+    saturated : ndarray of bool
+        Some actuator of some vehicle is at its limit (demand beyond ``limits`` or ``accel_limit``).
+    min_distance : ndarray
+        Smallest distance between two vehicles, leader included (m).
+    """
+
+    e_p: np.ndarray
+    e_v: np.ndarray
+    e_d: np.ndarray | None
+    u_norm: np.ndarray
+    tau: np.ndarray | None
+    tau_applied: np.ndarray | None
+    saturated: np.ndarray
+    min_distance: np.ndarray
+
+
+@dataclass(frozen=True)
+class Integration:
+    """How a simulation was integrated (shared by its stacked runs).
+
+    Attributes
+    ----------
+    plan : StepPlan
+        Method, grid ``dt`` and the RK4 step ``h`` (a multiple of ``dt``) with ``|h μ|``.
+    error_estimate : float
+        Largest embedded local-error estimate over the run, relative to ``max(1, max |state|)``.
+    steps : int
+        RK4 steps taken.
+    """
+
+    plan: StepPlan
+    error_estimate: float
+    steps: int
+
+
+@dataclass(frozen=True)
 class Trajectory:
-    """Recorded closed-loop run. Time axis first; then ``[vehicle, channel]``.
+    """A closed-loop run: time axis first, then ``[vehicle, channel]``.
 
     Attributes
     ----------
     model : {"linear", "nonlinear"}
     law : {"deso", "baseline"}
+    seed : int
+        Realisation (initial state, noise and loss streams).
     t : ndarray, shape (S,)
         Sample times (s).
     mode : ndarray of int, shape (S,)
         Active mode index at each sample.
-    p, v : ndarray, shape (S, N, 5)
-        Outputs η_i (m, rad) and earth-frame rates ``v_i = J(η_i) ν_i`` (m/s, rad/s).
-    d : ndarray, shape (S, N, 5)
-        Lumped disturbance actually felt, ``η̈ − u`` (m/s², rad/s²).
-    u : ndarray, shape (S, N, 5)
-        Virtual input of (49).
+    series : Series
+        Measures at each sample (always recorded).
+    p, v, d, u : ndarray, shape (S, N, 5) or None
+        Outputs η_i (m, rad), earth-frame rates ``J(η_i) ν_i``, the disturbance the DESO has to
+        estimate ``η̈ − u_DESO`` and the commanded input of (49); only with ``record=True``.
     x_hat : ndarray, shape (S, N, 5, 3) or None
-        DESO estimates ``[p̂, v̂, d̂]`` (law "deso").
-    nu, tau : ndarray, shape (S, N, 5) or None
-        Body rates and generalised forces (nonlinear model).
-    p0, v0 : ndarray, shape (S, 5)
-        Leader output and velocity.
+        DESO estimates ``[p̂, v̂, d̂]`` (law "deso", recorded runs).
+    nu, tau, tau_applied : ndarray, shape (S, N, 5) or None
+        Body rates, demanded and applied generalised forces (nonlinear model, recorded runs).
+    leader : Leader
+        The leader's motion.
+    integration : Integration
+        Step and error estimate of the integration.
     offsets : ndarray, shape (N, 5)
         Formation offsets r_i.
     """
 
     model: str
     law: str
+    seed: int
     t: np.ndarray
     mode: np.ndarray
-    p: np.ndarray
-    v: np.ndarray
-    d: np.ndarray
-    u: np.ndarray
-    x_hat: np.ndarray | None
-    nu: np.ndarray | None
-    tau: np.ndarray | None
-    p0: np.ndarray
-    v0: np.ndarray
-    offsets: np.ndarray
-
-
-# --------------------------------------------------------------------------------------------------
-# Closed loop
-# --------------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Run:
-    """One closed loop to simulate: a plant model and a law."""
-
-    model: str  # "linear" (double integrator (49)) or "nonlinear" (5-DOF vehicle)
-    law: str  # "deso" ((55)–(57)) or "baseline" ((101))
+    series: Series
+    leader: Leader
+    integration: Integration
+    p: np.ndarray | None = None
+    v: np.ndarray | None = None
+    d: np.ndarray | None = None
+    u: np.ndarray | None = None
+    x_hat: np.ndarray | None = None
+    nu: np.ndarray | None = None
+    tau: np.ndarray | None = None
+    tau_applied: np.ndarray | None = None
+    offsets: np.ndarray | None = None
 
     @property
-    def label(self) -> str:
-        return f"{self.model} model, {'DESO' if self.law == 'deso' else 'baseline (101)'}"
+    def p0(self) -> np.ndarray:
+        """Leader output at each sample, shape (S, 5)."""
+        return self.leader.start + self.leader.velocity * self.t[:, None]
+
+    @property
+    def v0(self) -> np.ndarray:
+        return np.tile(self.leader.velocity, (self.t.size, 1))
 
 
-class _ClosedLoop:
-    """Right-hand side of several runs integrated together.
+class _Recorder:
+    """Measures (always) and whole arrays (``full``) of stacked runs at each record instant."""
 
-    The runs are stacked along the vehicle axis (R runs × N followers rows) with a block-diagonal H,
-    so one evaluation of the vehicle model serves all of them: for small fleets the cost of a step
-    is the number of NumPy calls, not their size. Per-row masks select each run's plant and law.
-    Every row carries DESO states; in baseline rows they are held constant (the law (101) has no
-    observer, and an unused estimate must not overflow and stop a run it plays no part in).
-    """
+    def __init__(self, loop: ClosedLoop, runs, samples: int, full: bool, actuators: Actuators):
+        R, n = loop.R, loop.n
+        self.loop, self.runs, self.full, self.act = loop, runs, full, actuators
+        self.scalar = {k: np.full((samples, R), np.nan) for k in ("e_p", "e_v", "e_d", "u_norm", "min_distance")}
+        self.sat = np.zeros((samples, R), dtype=bool)
+        self.tau = np.full((samples, R, N_DOF), np.nan)
+        self.tau_applied = np.full((samples, R, N_DOF), np.nan)
+        self.arrays = {}
+        if full:
+            shape = (samples, R * n, N_DOF)
+            self.arrays = {k: np.full(shape, np.nan) for k in ("p", "v", "d", "u", "nu", "tau", "tau_applied")}
+            self.arrays["x_hat"] = np.empty((samples, R * n, N_DOF, 3))
 
-    def __init__(self, graphs: tuple[Graph, ...], gains: Gains, runs: tuple[Run, ...], plant: Plant,
-                 nominal: Plant, offsets: np.ndarray, disturbance: Disturbance):
-        n, R = graphs[0].n, len(runs)
+    def add(self, j: int, t: float, X: np.ndarray, ex: Extras) -> None:
+        loop, R, n = self.loop, self.loop.R, self.loop.n
+        p0 = loop.leader.p(t)
+        per_run = lambda a: a.reshape(R, n, -1)  # noqa: E731
+        d = ex.eta_ddot - ex.u_deso  # what the DESO has to estimate: the plant's η̈ less its input
+        self.scalar["e_p"][j] = np.linalg.norm(per_run(X[:, :, 0] - loop.offsets) - p0, axis=2).max(axis=1)
+        self.scalar["e_v"][j] = np.linalg.norm(per_run(ex.v) - loop.leader.velocity, axis=2).max(axis=1)
+        self.scalar["e_d"][j] = np.linalg.norm(per_run(d - X[:, :, 4]), axis=2).max(axis=1)
+        self.scalar["u_norm"][j] = np.linalg.norm(per_run(ex.u), axis=2).max(axis=1)
+        self.scalar["min_distance"][j] = _closest(per_run(X[:, :, 0])[:, :, :3], p0[:3])
+        lin_runs = loop.n_lin // n
+        if self.act.accel_limit is not None and lin_runs:
+            u_lin = np.abs(ex.u[:loop.n_lin]).reshape(lin_runs, n, N_DOF)
+            self.sat[j, :lin_runs] = (u_lin > self.act.accel_limit).any(axis=(1, 2))
+        if ex.tau is not None:
+            tau = np.abs(ex.tau).reshape(R - lin_runs, n, N_DOF)
+            self.tau[j, lin_runs:] = tau.max(axis=1)
+            self.tau_applied[j, lin_runs:] = np.abs(ex.tau_applied).reshape(R - lin_runs, n, N_DOF).max(axis=1)
+            if self.act.limits is not None:
+                self.sat[j, lin_runs:] = (tau > self.act.limits).any(axis=(1, 2))
+        if self.full:
+            a = self.arrays
+            a["p"][j], a["v"][j], a["d"][j], a["u"][j] = X[:, :, 0], ex.v, d, ex.u
+            a["x_hat"][j] = X[:, :, 2:5]
+            if ex.tau is not None:
+                a["nu"][j, loop.n_lin:], a["tau"][j, loop.n_lin:] = X[loop.n_lin:, :, 1], ex.tau
+                a["tau_applied"][j, loop.n_lin:] = ex.tau_applied
 
-        def rows(per_run) -> np.ndarray:  # one value per run to a column over the R·N stacked rows
-            return np.repeat(np.asarray(per_run), n)[:, None]
+    def trajectory(self, r: int, run: Run, seed: int, t: np.ndarray, modes: np.ndarray, offsets: np.ndarray,
+                   integration: Integration):
+        vehicle, deso = run.model == "nonlinear", run.law == "deso"
+        sc = {k: v[:, r] for k, v in self.scalar.items()}
+        series = Series(e_p=sc["e_p"], e_v=sc["e_v"], e_d=sc["e_d"] if deso else None, u_norm=sc["u_norm"],
+                        tau=self.tau[:, r] if vehicle else None,
+                        tau_applied=self.tau_applied[:, r] if vehicle else None,
+                        saturated=self.sat[:, r], min_distance=sc["min_distance"])
+        arrays = {}
+        if self.full:
+            rows = slice(r * self.loop.n, (r + 1) * self.loop.n)
+            a = self.arrays
+            arrays = dict(p=a["p"][:, rows], v=a["v"][:, rows], d=a["d"][:, rows], u=a["u"][:, rows],
+                          x_hat=a["x_hat"][:, rows] if deso else None)
+            if vehicle:
+                arrays.update(nu=a["nu"][:, rows], tau=a["tau"][:, rows], tau_applied=a["tau_applied"][:, rows])
+        return Trajectory(run.model, run.law, seed, t, modes, series, self.loop.leader, integration, offsets=offsets,
+                          **arrays)
 
-        if n * R <= DENSE_LIMIT:
-            self.H = [np.kron(np.eye(R), g.H.toarray()) for g in graphs]
-        else:
-            self.H = [sp.block_diag([g.H] * R, format="csr") for g in graphs]
-        self.b = [np.tile(g.b, R)[:, None] for g in graphs]
-        self.R = R
-        self.nonlinear = rows([r.model == "nonlinear" for r in runs])
-        self.deso = rows([r.law == "deso" for r in runs])
-        self.any_nonlinear, self.all_nonlinear = bool(self.nonlinear.any()), bool(self.nonlinear.all())
-        self.all_deso = bool(self.deso.all())
-        self.plant, self.nominal = plant, nominal
-        self.offsets = np.tile(offsets, (R, 1))
-        self.disturbance = disturbance
-        self.l1, self.l2, self.l3 = gains.L_s
-        K = np.array([gains.K_s if r.law == "deso" else gains.baseline_K_s for r in runs])
-        self.k1, self.k2 = rows(K[:, 0]), rows(K[:, 1])
-        self.M = plant.params.M_diag
-        # C, D, g are computed once per evaluation when plant and model share their coefficients.
-        self.shared_terms = plant.params == nominal.params
 
-    def select(self, nonlinear: np.ndarray, linear: np.ndarray) -> np.ndarray:
-        if self.all_nonlinear:
-            return nonlinear
-        return np.where(self.nonlinear, nonlinear, linear) if self.any_nonlinear else linear
+def _closest(pos: np.ndarray, leader: np.ndarray) -> np.ndarray:
+    """Smallest distance between two vehicles (leader included) of each run: pos (R, N, 3) → (R,)."""
+    allpos = np.concatenate([np.broadcast_to(leader, (pos.shape[0], 1, 3)), pos], axis=1)
+    if allpos.shape[1] <= PAIRWISE_LIMIT:
+        dist = np.linalg.norm(allpos[:, :, None] - allpos[:, None], axis=3)
+        iu = np.triu_indices(allpos.shape[1], k=1)
+        return dist[:, iu[0], iu[1]].min(axis=1)
+    from scipy.spatial import cKDTree
 
-    def kinematics(self, X: np.ndarray) -> Kinematics | None:
-        return Kinematics(X[:, :, 0]) if self.any_nonlinear else None
+    return np.array([cKDTree(x).query(x, k=2)[0][:, 1].min() for x in allpos])
 
-    def velocity(self, X: np.ndarray, kin: Kinematics | None) -> np.ndarray:
-        """Earth-frame rates v_i: J(η)ν on the vehicle, the plant's own state on the double integrator."""
-        return X[:, :, 1] if kin is None else self.select(kin.apply(X[:, :, 1]), X[:, :, 1])
 
-    def control(self, X: np.ndarray, v: np.ndarray, mode: int, p0: np.ndarray) -> np.ndarray:
-        """u of (57) (estimates, minus d̂) in DESO rows, of (101) (true relative state) in baseline rows."""
-        H, b = self.H[mode], self.b[mode]
-        p = np.where(self.deso, X[:, :, 2], X[:, :, 0])
-        v = np.where(self.deso, X[:, :, 3], v)
-        e_p = H @ (p - self.offsets) - b * p0  # Σ_j a_ij (x_i − x_j) + b_i (x_i − x_0), position part
-        e_v = H @ v - b * LEADER_V0
-        return self.k1 * e_p + self.k2 * e_v - self.deso * X[:, :, 4]
-
-    def plant_rates(self, X: np.ndarray, kin: Kinematics | None, v: np.ndarray, u: np.ndarray, d: np.ndarray):
-        """(η̇, v̇ or ν̇, τ) for input u and output-space disturbance d; τ is None without vehicles."""
-        linear_dv = u + d  # (49)
-        if kin is None:
-            return v, linear_dv, None
-        eta, nu = X[:, :, 0], X[:, :, 1]
-        terms = ForceTerms.of(self.nominal.params, eta, nu)
-        tau = feedback_linearization(self.nominal, eta, nu, u, kin, terms)
-        tau_d = self.M * kin.inverse_apply(d)  # d enters the vehicle as τ_d = M J⁻¹ d (SPEC B4)
-        nu_dot = acceleration(self.plant, eta, nu, tau + tau_d, terms if self.shared_terms else None)
-        return v, self.select(nu_dot, linear_dv), tau
-
-    def rates(self, t: float, t_left: float, X: np.ndarray, mode: int, full: bool = False):
-        p0 = LEADER_P0 + LEADER_V0 * t
-        kin = self.kinematics(X)
-        v = self.velocity(X, kin)
-        u = self.control(X, v, mode, p0)
-        d = self.disturbance.value(t, t_left)
-        dX = np.empty_like(X)
-        dX[:, :, 0], dX[:, :, 1], tau = self.plant_rates(X, kin, v, u, np.tile(d, (self.R, 1)))
-        # DESO (55)–(56): ζ = H (p̂ − p), x̂̇ = A x̂ + B u − L ζ
-        zeta = self.H[mode] @ (X[:, :, 2] - X[:, :, 0])
-        dX[:, :, 2] = X[:, :, 3] - self.l1 * zeta
-        dX[:, :, 3] = X[:, :, 4] + u - self.l2 * zeta
-        dX[:, :, 4] = -self.l3 * zeta
-        if not self.all_deso:
-            dX[:, :, 2:] *= self.deso[:, :, None]
-        if not full:
-            return dX
-        return dX, v, u, tau
+# --------------------------------------------------------------------------------------------------
+# Simulation
+# --------------------------------------------------------------------------------------------------
 
 
 def simulate(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, *, model: str = "linear",
@@ -301,11 +354,11 @@ def simulate(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, *, mod
     return simulate_runs(topology, graphs, gains, (Run(model, law),), **kwargs)[0]
 
 
-def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, runs: tuple[Run, ...], *,
+def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, runs, *,
                   settings: VerifySettings | None = None, plant: Plant | None = None, nominal: Plant = NOMINAL,
-                  initial: InitialState | None = None, record_dt: float = 0.01,
+                  initial: InitialState | None = None, record: bool = True, actuators: Actuators | None = None,
                   progress: Callable[[float], None] | None = None) -> list[Trajectory]:
-    """Run closed loops with fixed-step RK4, all on the same time grid, and record them.
+    """Run closed loops together on one time grid and record them.
 
     Parameters
     ----------
@@ -314,25 +367,30 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
     graphs : tuple of Graph
         Graph matrices of the topology's modes (:func:`uuvsynth.topology.topology_graphs`).
     gains : Gains
-    runs : tuple of Run
-        Plant model and law of each run; all share the schedule, disturbance and initial state.
+    runs : sequence of Run
+        Plant model, law and realisation of each run; all share the schedule and the disturbance.
     settings : VerifySettings, optional
-        Duration, dt, seed and disturbance; the topology's ``verify:`` section by default.
+        Duration, dt, integrator, record interval, seed, disturbance, leader, start, impairments;
+        the topology's ``verify:`` section by default.
     plant : Plant, optional
-        True vehicle; by default the nominal one with C, D, g scaled by ``settings.uncertainty``.
+        True vehicle of every nonlinear run; by default the nominal one with C, D, g scaled by
+        the run's uncertainty (``settings.uncertainty`` unless the run gives one).
     nominal : Plant
         Model used by the feedback linearisation.
     initial : InitialState, optional
-        Default: the seeded scenario of SPEC B4.
-    record_dt : float
-        Sampling interval of the recorded trajectories (s); rounded to a whole number of steps.
+        Initial outputs of every run; by default the seeded scenario of ``settings.start``.
+    record : bool
+        Store whole trajectories (``p``, ``v``, ``d``, ``u``, ``x_hat``, …), not only the measures
+        (taken every ``settings.record_dt``, rounded to a whole number of steps).
+    actuators : Actuators, optional
+        Overrides the resolution of ``settings.actuators``.
     progress : callable, optional
         Called with the completed fraction, about a hundred times.
 
     Returns
     -------
     list of Trajectory
-        One per run, in order.
+        One per run, in the order given.
 
     Raises
     ------
@@ -342,54 +400,54 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
         Dwell times or disturbance steps not on the time grid.
     """
     s = settings or topology.verify
-    n, R = topology.n_followers, len(runs)
-    plant = plant or Plant.uncertain(s.uncertainty)
+    n = topology.n_followers
+    runs = [replace(r, seed=s.seed if r.seed is None else r.seed,
+                    uncertainty=s.uncertainty if r.uncertainty is None else r.uncertainty) for r in runs]
+    order = sorted(range(len(runs)), key=lambda r: runs[r].model != "linear")  # linear rows first, stably
+    stacked = [runs[r] for r in order]
+    seeds = list(dict.fromkeys(r.seed for r in stacked))
+    if topology.schedule is not None and topology.schedule.order == "random" and len(seeds) > 1:
+        raise ValueError("a random-order schedule draws its switching signal from the seed: simulate one seed at a time")
+    act = actuators if actuators is not None else resolve(s.actuators, nominal.params)
     dt = s.dt
-    n_steps = _grid_steps(s.duration, dt, "verify.duration")
+    n_steps = grid_steps(s.duration, dt, "verify.duration")
     disturbance = disturbance_for(s, n)
-    for t_s in disturbance.step_times:
-        if 0 < t_s < s.duration:
-            _grid_steps(t_s, dt, "a disturbance step time")
-    modes = mode_signal(topology, n_steps, dt, s.seed)
+    step_at = {grid_steps(t_s, dt, "a disturbance step time") for t_s in disturbance.step_times if 0 < t_s < s.duration}
+    modes = mode_signal(topology, n_steps, dt, seeds[0])
     offsets = np.array(topology.formation, dtype=float)
-    loop = _ClosedLoop(graphs, gains, tuple(runs), plant, nominal, offsets, disturbance)
-    nonlinear_rows = np.flatnonzero(loop.nonlinear[:, 0])
+    plants = [plant or Plant.uncertain(r.uncertainty, nominal.params) for r in stacked]
+    loop = ClosedLoop(graphs, gains, stacked, plants, nominal, offsets, disturbance.sines, act, Leader.of(s.leader))
+    realisation = np.array([seeds.index(r.seed) for r in stacked])
+    network = Network(s.sensing, s.comms, graphs, loop, realisation, seeds, dt, n_steps) if not (
+        s.sensing.ideal and s.comms.ideal) else None
 
-    initial = initial or InitialState.default(n, s.seed)
-    X = np.zeros((R * n, N_DOF, 5))
-    X[:, :, 0] = X[:, :, 2] = np.tile(initial.p, (R, 1))  # p̂ = p, v̂ = 0, d̂ = 0 (SPEC B4)
+    X = np.zeros((loop.rows, N_DOF, loop.components))
+    starts = {seed: (initial or InitialState.default(n, seed, s.start, s.leader, offsets)).p for seed in seeds}
+    X[:, :, 0] = X[:, :, 2] = np.concatenate([starts[r.seed] for r in stacked])  # p̂ = p, v̂ = 0, d̂ = 0
 
-    every = max(1, int(round(record_dt / dt)))
+    every = max(1, int(round(s.record_dt / dt)))
+    lam_max = [largest_eigenvalue(g) for g in graphs]
+    steps = plan(s.integrator, dt, every, fastest_rate(gains.L_s, gains.K_s, gains.baseline_K_s, lam_max,
+                                                       act.time_constant if loop.lag else None))
     samples = np.arange(0, n_steps + 1, every)
     if samples[-1] != n_steps:
         samples = np.r_[samples, n_steps]
-    S = samples.size
-    recorded = ("p", "v", "d", "u") + (("nu", "tau") if loop.any_nonlinear else ())
-    rec = {k: np.empty((S, R * n, N_DOF)) for k in recorded}
-    rec_x = np.empty((S, R * n, N_DOF, 3))
+    is_sample = np.zeros(n_steps + 1, dtype=bool)
+    is_sample[samples] = True
+    switches = np.flatnonzero(np.diff(modes)) + 1
+    events = np.unique(np.concatenate([samples, switches, list(step_at),
+                                       network.events if network is not None else [], [n_steps]]).astype(np.int64))
+    recorder = _Recorder(loop, stacked, samples.size, record, act)
+    nonlinear_rows = np.arange(loop.n_lin, loop.rows)
 
     def where(i: int) -> str:
-        return f"{runs[i // n].label}, follower {topology.followers[i % n]}"
+        return f"{stacked[i // n].label}, follower {topology.followers[i % n]}"
 
     def check_finite(k: int) -> None:
         if not np.all(np.isfinite(X)):
             i = int(np.flatnonzero(~np.isfinite(X).all(axis=(1, 2)))[0])
             raise SimulationError(f"{where(i)}: the state became non-finite at t = {k * dt:.3f} s "
                                   "(the closed loop diverged)")
-
-    def record(j: int, k: int) -> None:
-        t = k * dt
-        check_finite(k)
-        dX, v, u, tau = loop.rates(t, t, X, modes[min(k, n_steps - 1)], full=True)
-        rec["p"][j], rec["v"][j], rec["u"][j] = X[:, :, 0], v, u
-        if tau is not None:
-            rec["nu"][j], rec["tau"][j] = X[:, :, 1], tau
-        rec_x[j] = X[:, :, 2:5]
-        # Lumped disturbance felt, η̈ − u, from the plant itself (honest under model mismatch).
-        eta_ddot = dX[:, :, 1]
-        if loop.any_nonlinear:
-            eta_ddot = loop.select(output_acceleration(X[:, :, 0], X[:, :, 1], dX[:, :, 1]), dX[:, :, 1])
-        rec["d"][j] = eta_ddot - u
 
     def check_pitch(k: int) -> None:
         c = np.abs(np.cos(X[nonlinear_rows, 3, 0]))
@@ -402,37 +460,54 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
                 "reduce the pitch disturbance or the gains"
             )
 
-    h, next_sample = dt, 0
+    def segment(k: int, mode: int) -> Segment:
+        # Step terms on grid index k are on from k: half a step of slack absorbs rounding of k·dt.
+        d_base = np.tile(disturbance.base((k + 0.5) * dt), (loop.R, 1))
+        return Segment(mode, d_base, network.held(mode) if network is not None else None)
+
+    def rhs(t: float, state: np.ndarray) -> np.ndarray:
+        return loop.rates(t, state, seg)
+
+    seg: Segment | None = None
+    k, j, k1, k4, h_last = 0, 0, None, None, 0.0
+    taken, error = 0, 0.0
     report_every = max(1, n_steps // 100)
+    next_report = report_every
     # A diverging run overflows; that is detected and reported, so NumPy need not warn about it.
     with np.errstate(over="ignore", invalid="ignore"):
-        for k in range(n_steps + 1):
-            if k == samples[next_sample]:
-                record(next_sample, k)
-                next_sample += 1
-            if k == n_steps:
-                break
-            t, mode = k * h, modes[k]
-            k1 = loop.rates(t, t, X, mode)
-            k2 = loop.rates(t + h / 2, t, X + (h / 2) * k1, mode)
-            k3 = loop.rates(t + h / 2, t, X + (h / 2) * k2, mode)
-            k4 = loop.rates(t + h, t, X + h * k3, mode)
-            X = X + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-            if nonlinear_rows.size:
-                check_pitch(k + 1)
-            if progress is not None and (k + 1) % report_every == 0:
-                progress((k + 1) / n_steps)
+        for e in events:
+            while k < e:
+                if k1 is None:
+                    k1 = rhs(k * dt, X)
+                if k4 is not None:  # embedded third-order estimate: k1 here is the last step's k5
+                    error = max(error, h_last / 6 * float(np.max(np.abs(k1 - k4))) / max(1.0, float(np.max(np.abs(X)))))
+                m = min(steps.multiple, e - k)
+                h_last = m * dt
+                X, k4 = rk4(rhs, k * dt, X, h_last, k1)
+                k1 = None
+                k += m
+                taken += 1
+                if nonlinear_rows.size:
+                    check_pitch(k)
+                if progress is not None and k >= next_report:
+                    progress(k / n_steps)
+                    next_report += report_every
+            if e < n_steps:
+                mode = int(modes[e])
+                changed = network.update(e, X, loop.leader.p(e * dt)) if network is not None else False
+                if seg is None or changed or mode != seg.mode or e in step_at:
+                    seg = segment(e, mode)
+                    k1 = k4 = None  # the right-hand side jumps here: no error estimate across it
+            if is_sample[e]:
+                check_finite(e)
+                k1, extras = loop.rates(e * dt, X, seg, full=True)
+                recorder.add(j, e * dt, X, extras)
+                j += 1
 
     t_rec = samples * dt
-    out = []
-    for r, run in enumerate(runs):
-        sl = slice(r * n, (r + 1) * n)
-        vehicle = run.model == "nonlinear"
-        out.append(Trajectory(
-            model=run.model, law=run.law, t=t_rec, mode=modes[np.minimum(samples, n_steps - 1)],
-            p=rec["p"][:, sl], v=rec["v"][:, sl], d=rec["d"][:, sl], u=rec["u"][:, sl],
-            x_hat=rec_x[:, sl] if run.law == "deso" else None,
-            nu=rec["nu"][:, sl] if vehicle else None, tau=rec["tau"][:, sl] if vehicle else None,
-            p0=LEADER_P0 + LEADER_V0 * t_rec[:, None], v0=np.tile(LEADER_V0, (t_rec.size, 1)), offsets=offsets,
-        ))
+    rec_modes = modes[np.minimum(samples, n_steps - 1)]
+    integration = Integration(steps, error if np.isfinite(error) else float("inf"), taken)
+    out: list[Trajectory | None] = [None] * len(runs)
+    for r, original in enumerate(order):
+        out[original] = recorder.trajectory(r, stacked[r], stacked[r].seed, t_rec, rec_modes, offsets, integration)
     return out

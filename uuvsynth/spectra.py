@@ -23,8 +23,8 @@ class ComponentSpectrum:
 
     Attributes
     ----------
-    nodes : tuple of int
-        0-based follower indices.
+    nodes : ndarray of int
+        0-based follower indices, ascending.
     names : tuple of str
         Follower names of ``nodes``.
     pinned : bool
@@ -33,7 +33,7 @@ class ComponentSpectrum:
         Ascending; the first is exactly 0.0 when ``pinned`` is False.
     """
 
-    nodes: tuple[int, ...]
+    nodes: np.ndarray
     names: tuple[str, ...]
     pinned: bool
     eigenvalues: np.ndarray
@@ -125,8 +125,8 @@ def mode_spectrum(graph: Graph, names: tuple[str, ...]) -> ModeSpectrum:
     H = graph.H
     comps = []
     for c in graph.components:
-        idx = np.asarray(c.nodes)
-        lam = np.linalg.eigvalsh(H[idx][:, idx].toarray())
+        idx = c.nodes
+        lam = np.linalg.eigvalsh(H[np.ix_(idx, idx)] if graph.dense else H[idx][:, idx].toarray())
         if not c.pinned:
             lam[0] = 0.0  # the structural zero of L^p, eigenvector 1 on the component
         comps.append(ComponentSpectrum(c.nodes, tuple(names[i] for i in c.nodes), c.pinned, lam))
@@ -141,6 +141,19 @@ def mode_spectrum(graph: Graph, names: tuple[str, ...]) -> ModeSpectrum:
     )
 
 
+def largest_eigenvalue(graph: Graph) -> float:
+    """``λ_max(H)`` of one mode: dense eigvalsh for small fleets, Lanczos for large ones (bounded
+    above by Gershgorin's ``max_i (2 d_i + b_i)`` should it not converge)."""
+    if graph.dense:
+        return float(np.linalg.eigvalsh(graph.H)[-1]) if graph.n else 0.0
+    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+    try:
+        return float(eigsh(graph.H, k=1, which="LA", tol=1e-8, return_eigenvectors=False)[0])
+    except ArpackNoConvergence:
+        return float(np.max(2 * graph.degree + graph.b))
+
+
 def _assumption(topology: Topology, graphs: tuple[Graph, ...]) -> AssumptionCheck:
     if topology.schedule is None:
         name, g = "Assumption 2", graphs[0]
@@ -148,7 +161,7 @@ def _assumption(topology: Topology, graphs: tuple[Graph, ...]) -> AssumptionChec
         cycle = sorted(set(topology.schedule.sequence))
         name, g = "Assumption 3", union_graph([graphs[k] for k in cycle])
     # Smallest eigenvalue of the (union) H: the quantity Lemma 3 makes positive.
-    lam = float(np.linalg.eigvalsh(g.H.toarray())[0]) if g.n <= 2000 else float("nan")
+    lam = float(np.linalg.eigvalsh(g.dense_H())[0]) if g.n <= 2000 else float("nan")
     unreachable = tuple(topology.followers[i] for i in g.unreachable)
     return AssumptionCheck(name=name, holds=not unreachable, lambda_min=lam, unreachable=unreachable)
 

@@ -1,19 +1,23 @@
 """Stage 2 — graph matrices of each mode: Laplacian L, pinning B, structure matrix H = L + B (SPEC A1).
 
-Matrices are ``scipy.sparse`` CSR so that large fleets cost memory in proportion to their edges.
-Connected components come from the graph itself (``scipy.sparse.csgraph``), not from eigenvalues, so
-whether a component is reachable from the leader is decided exactly.
+A graph keeps its edge list; its matrices are dense NumPy arrays up to ``DENSE_LIMIT`` followers and
+``scipy.sparse`` CSR above, so that large fleets cost memory in proportion to their edges and small
+ones never import scipy.sparse (re-certifying a deployed design from the command line stays at the
+cost of importing NumPy). Connected components come from the graph itself — boolean reachability
+for small graphs, ``scipy.sparse.csgraph`` for large ones — not from eigenvalues, so whether a
+component is reachable from the leader is decided exactly.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 from .config import Mode, Topology
+
+DENSE_LIMIT = 256  # followers: up to this many, matrices are dense (faster, and no scipy.sparse import)
 
 
 @dataclass(frozen=True)
@@ -22,17 +26,21 @@ class Component:
 
     Attributes
     ----------
-    nodes : tuple of int
+    nodes : ndarray of int
         0-based follower indices, ascending.
     pinned : bool
         True if some node of the component receives the leader's state (``b_i > 0``).
     """
 
-    nodes: tuple[int, ...]
+    nodes: np.ndarray
     pinned: bool
 
+    @property
+    def size(self) -> int:
+        return int(self.nodes.size)
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, eq=False)
 class Graph:
     """Graph matrices of one mode.
 
@@ -40,69 +48,115 @@ class Graph:
     ----------
     name : str
         Mode name.
-    adjacency : scipy.sparse.csr_matrix, shape (N, N)
-        Symmetric weights ``a_ij``, zero diagonal.
+    n : int
+        Number of followers.
+    i, j : ndarray of int, shape (E,)
+        Edge endpoints, ``i < j``.
+    w : ndarray, shape (E,)
+        Edge weights ``a_ij > 0``.
     b : ndarray, shape (N,)
         Pinning weights ``b_i`` (the diagonal of B).
-    components : tuple of Component
-        Connected components of the follower graph, in order of their smallest node.
     """
 
     name: str
-    adjacency: sp.csr_matrix
+    n: int
+    i: np.ndarray
+    j: np.ndarray
+    w: np.ndarray
     b: np.ndarray
-    components: tuple[Component, ...]
 
     @property
-    def n(self) -> int:
-        return self.b.shape[0]
+    def dense(self) -> bool:
+        """Whether the matrices are NumPy arrays (small fleets) rather than sparse CSR."""
+        return self.n <= DENSE_LIMIT
+
+    @cached_property
+    def degree(self) -> np.ndarray:
+        """Weighted degree ``Σ_j a_ij``, shape (N,)."""
+        return np.bincount(self.i, self.w, self.n) + np.bincount(self.j, self.w, self.n)
+
+    def _matrix(self, diagonal: np.ndarray, off: float):
+        """``diag(diagonal) + off · A_G`` as a dense array or CSR matrix."""
+        if self.dense:
+            M = np.diag(diagonal)
+            np.add.at(M, (self.i, self.j), off * self.w)  # add.at: an edge listed in two modes adds up
+            np.add.at(M, (self.j, self.i), off * self.w)
+            return M
+        import scipy.sparse as sp
+
+        k = np.arange(self.n)
+        rows = np.r_[k, self.i, self.j]
+        cols = np.r_[k, self.j, self.i]
+        vals = np.r_[diagonal, off * self.w, off * self.w]
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n, self.n))
+
+    @cached_property
+    def adjacency(self):
+        """Symmetric weights ``A_G``, shape (N, N), zero diagonal."""
+        return self._matrix(np.zeros(self.n), 1.0)
+
+    @cached_property
+    def laplacian(self):
+        """``L = D − A_G``, shape (N, N)."""
+        return self._matrix(self.degree, -1.0)
+
+    @cached_property
+    def H(self):
+        """Structure matrix ``H = L + B``, shape (N, N), symmetric positive semidefinite."""
+        return self._matrix(self.degree + self.b, -1.0)
+
+    def dense_H(self) -> np.ndarray:
+        """``H`` as a NumPy array whatever the size (for tests and small analyses)."""
+        return self.H if self.dense else self.H.toarray()
+
+    @cached_property
+    def components(self) -> tuple[Component, ...]:
+        """Connected components of the follower graph, in order of their smallest node."""
+        labels = component_labels(self.n, self.i, self.j)
+        order = np.argsort(labels, kind="stable")
+        splits = np.flatnonzero(np.diff(labels[order])) + 1
+        groups = np.split(order, splits)  # each group ascending because argsort is stable
+        comps = [Component(nodes=g, pinned=bool(np.any(self.b[g] > 0))) for g in groups]
+        return tuple(sorted(comps, key=lambda c: int(c.nodes[0])))
 
     @property
-    def laplacian(self) -> sp.csr_matrix:
-        """L = D − A_G, shape (N, N)."""
-        degree = np.asarray(self.adjacency.sum(axis=1)).ravel()
-        return (sp.diags(degree) - self.adjacency).tocsr()
-
-    @property
-    def H(self) -> sp.csr_matrix:
-        """Structure matrix H = L + B, shape (N, N), symmetric positive semidefinite."""
-        return (self.laplacian + sp.diags(self.b)).tocsr()
-
-    @property
-    def unreachable(self) -> tuple[int, ...]:
+    def unreachable(self) -> np.ndarray:
         """Followers in components with no pinned node (not reached by the leader in this mode)."""
-        return tuple(i for c in self.components if not c.pinned for i in c.nodes)
+        parts = [c.nodes for c in self.components if not c.pinned]
+        return np.sort(np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
 
 
-def _components(adjacency: sp.csr_matrix, b: np.ndarray) -> tuple[Component, ...]:
-    count, labels = connected_components(adjacency, directed=False)
-    order = np.argsort(labels, kind="stable")
-    splits = np.flatnonzero(np.diff(labels[order])) + 1
-    groups = np.split(order, splits)  # each group ascending because argsort is stable
-    comps = [Component(nodes=tuple(int(i) for i in g), pinned=bool(np.any(b[g] > 0))) for g in groups]
-    return tuple(sorted(comps, key=lambda c: c.nodes[0]))
+def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Connected-component label of each of ``n`` nodes for the undirected edges ``(i, j)``."""
+    if n > DENSE_LIMIT:
+        import scipy.sparse as sp
+        from scipy.sparse.csgraph import connected_components
+
+        adjacency = sp.csr_matrix((np.ones(i.size), (i, j)), shape=(n, n))
+        return connected_components(adjacency, directed=False)[1]
+    reach = np.eye(n, dtype=bool)
+    reach[i, j] = reach[j, i] = True
+    while True:  # transitive closure by squaring: at most log2(n) products of an n × n matrix
+        closed = (reach.astype(np.float32) @ reach.astype(np.float32)) > 0
+        if np.array_equal(closed, reach):
+            break
+        reach = closed
+    return np.argmax(reach, axis=1)  # the smallest node each node reaches labels its component
 
 
-def build_graph(name: str, adjacency: sp.spmatrix, b: np.ndarray) -> Graph:
-    """Graph from a symmetric adjacency matrix and pinning weights."""
-    adjacency = sp.csr_matrix(adjacency, dtype=float)
-    b = np.asarray(b, dtype=float)
-    return Graph(name=name, adjacency=adjacency, b=b, components=_components(adjacency, b))
+def build_graph(name: str, n: int, i, j, w, b) -> Graph:
+    """Graph from edge arrays (``i < j``) and pinning weights."""
+    return Graph(name, n, np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64),
+                 np.asarray(w, dtype=float), np.asarray(b, dtype=float))
 
 
 def mode_graph(mode: Mode, n: int) -> Graph:
     """Graph matrices of one :class:`~uuvsynth.config.Mode` over ``n`` followers."""
-    if mode.edges:
-        i, j, w = (np.array(c) for c in zip(*mode.edges))
-        rows, cols, vals = np.r_[i, j].astype(int), np.r_[j, i].astype(int), np.r_[w, w]
-    else:
-        rows = cols = np.zeros(0, dtype=int)
-        vals = np.zeros(0)
-    adjacency = sp.csr_matrix((vals, (rows, cols)), shape=(n, n))
+    i, j, w = (np.array(c) for c in zip(*mode.edges)) if mode.edges else (np.zeros(0, int),) * 2 + (np.zeros(0),)
     b = np.zeros(n)
-    for i, w in mode.pins:
-        b[i] = w
-    return build_graph(mode.name, adjacency, b)
+    for k, weight in mode.pins:
+        b[k] = weight
+    return build_graph(mode.name, n, i, j, w, b)
 
 
 def topology_graphs(topology: Topology) -> tuple[Graph, ...]:
@@ -112,5 +166,5 @@ def topology_graphs(topology: Topology) -> tuple[Graph, ...]:
 
 def union_graph(graphs: tuple[Graph, ...] | list[Graph], name: str = "union") -> Graph:
     """Union of several modes (Definition 3): its H is the sum of theirs (Assumption 3)."""
-    adjacency = sum((g.adjacency for g in graphs), sp.csr_matrix(graphs[0].adjacency.shape))
-    return build_graph(name, adjacency, sum(g.b for g in graphs))
+    return build_graph(name, graphs[0].n, np.concatenate([g.i for g in graphs]), np.concatenate([g.j for g in graphs]),
+                       np.concatenate([g.w for g in graphs]), sum(g.b for g in graphs))

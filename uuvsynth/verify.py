@@ -1,8 +1,9 @@
-"""Stage 8 — closed-loop verification of gains against the thresholds of SPEC B4.
+"""Stage 11 — closed-loop verification of gains against the thresholds of SPEC B4.
 
 Runs the DESO design and, unless switched off, the comparison law (101) on the double integrator
 (49) and/or the 5-DOF vehicle, all in one batched integration, and measures each run: final
-tracking, velocity and estimation errors, settling time, peak inputs and the closest approach.
+tracking, velocity and estimation errors, settling time, peak inputs against the actuator limits,
+how often an actuator saturates, and the closest approach.
 """
 
 from __future__ import annotations
@@ -11,9 +12,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from .config import Thresholds, Topology, VerifySettings
+from .actuators import Actuators, resolve
+from .config import Topology
+from .models import NOMINAL
+from .scenario import Thresholds, VerifySettings
 from .simulate import Run, Trajectory, simulate_runs
 from .synthesis import Gains
 from .topology import Graph, topology_graphs
@@ -37,11 +40,14 @@ class RunMetrics:
     settling_time : float or None
         Time after which ``max_i ‖p_i − p_0 − r_i‖ ≤ 0.1`` for good (s); None if it never settles.
     peak_u : float
-        ``max_{t,i} ‖u_i‖`` (m/s², rad/s²).
+        ``max_{t,i} ‖u_i‖`` of the commanded input (m/s², rad/s²).
     min_distance : float
         Smallest distance between any two vehicles, leader included (m).
     peak_tau : tuple of 5 float or None
-        ``max_{t,i} |τ_k|`` per DOF (N, N, N, N m, N m), nonlinear model only.
+        ``max_{t,i} |τ_k|`` demanded per DOF (N, N, N, N m, N m), nonlinear model only.
+    saturation_fraction : float
+        Share of the record instants at which some actuator of some vehicle saturates (0 without
+        limits).
     """
 
     e_p: float
@@ -51,6 +57,7 @@ class RunMetrics:
     peak_u: float
     min_distance: float
     peak_tau: tuple[float, ...] | None = None
+    saturation_fraction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,8 @@ class Verification:
         What kind of evidence the runs are (a random-order schedule gives statistical evidence only).
     settings : VerifySettings
         What was run.
+    actuators : Actuators
+        The actuator numbers the runs were flown with.
     trajectories : tuple of Trajectory
     """
 
@@ -87,6 +96,7 @@ class Verification:
     models: tuple[ModelResult, ...]
     evidence: str
     settings: VerifySettings
+    actuators: Actuators
     trajectories: tuple[Trajectory, ...]
 
     @property
@@ -94,49 +104,27 @@ class Verification:
         return 0 if self.passed else 1
 
 
-def error_norms(tr: Trajectory) -> dict[str, np.ndarray]:
-    """``max_i`` of the tracking, velocity and (DESO) estimation error norms at each sample, (S,)."""
-    out = {
-        "e_p": np.linalg.norm(tr.p - tr.p0[:, None] - tr.offsets[None], axis=2).max(axis=1),
-        "e_v": np.linalg.norm(tr.v - tr.v0[:, None], axis=2).max(axis=1),
-    }
-    if tr.x_hat is not None:
-        out["e_d"] = np.linalg.norm(tr.d - tr.x_hat[..., 2], axis=2).max(axis=1)
-    return out
-
-
-def _min_distance(tr: Trajectory) -> float:
-    pos = np.concatenate([tr.p0[:, None, :3], tr.p[:, :, :3]], axis=1)  # leader first, (S, N + 1, 3)
-    if pos.shape[1] <= 64:  # all pairs at every sample at once
-        diff = pos[:, :, None] - pos[:, None, :]
-        dist = np.linalg.norm(diff, axis=3)
-        iu = np.triu_indices(pos.shape[1], k=1)
-        return float(dist[:, iu[0], iu[1]].min())
-    # Large fleets: nearest neighbour per sample, O(N log N) memory-light.
-    return float(min(cKDTree(x).query(x, k=2)[0][:, 1].min() for x in pos))
-
-
 def run_metrics(tr: Trajectory) -> RunMetrics:
-    """Metrics of SPEC B4 for one recorded run."""
-    norms = error_norms(tr)
+    """Metrics of SPEC B4 for one run, from its per-sample measures."""
+    sr = tr.series
     duration = tr.t[-1]
     final = tr.t >= duration - min(FINAL_WINDOW, duration / 2)
-    e_p = norms["e_p"]
-    outside = np.flatnonzero(e_p > SETTLING_BAND)
+    outside = np.flatnonzero(sr.e_p > SETTLING_BAND)
     if outside.size == 0:
         settling = 0.0
-    elif outside[-1] == e_p.size - 1:
+    elif outside[-1] == sr.e_p.size - 1:
         settling = None
     else:
         settling = float(tr.t[outside[-1] + 1])
     return RunMetrics(
-        e_p=float(e_p[final].mean()),
-        e_v=float(norms["e_v"][final].mean()),
-        e_d=float(norms["e_d"][final].mean()) if "e_d" in norms else None,
+        e_p=float(sr.e_p[final].mean()),
+        e_v=float(sr.e_v[final].mean()),
+        e_d=float(sr.e_d[final].mean()) if sr.e_d is not None else None,
         settling_time=settling,
-        peak_u=float(np.linalg.norm(tr.u, axis=2).max()),
-        min_distance=_min_distance(tr),
-        peak_tau=tuple(float(x) for x in np.abs(tr.tau).max(axis=(0, 1))) if tr.tau is not None else None,
+        peak_u=float(sr.u_norm.max()),
+        min_distance=float(sr.min_distance.min()),
+        peak_tau=tuple(float(x) for x in sr.tau.max(axis=0)) if sr.tau is not None else None,
+        saturation_fraction=float(sr.saturated.mean()),
     )
 
 
@@ -150,6 +138,10 @@ def _failures(model: ModelResult, th: Thresholds) -> list[str]:
     if model.baseline_ratio is not None and not model.baseline_ratio >= th.baseline_ratio:
         out.append(f"{model.model}: baseline ratio e_p(101)/e_p(DESO) = {model.baseline_ratio:.3g} "
                    f"is below {th.baseline_ratio:g}")
+    frac = model.deso.saturation_fraction
+    if th.saturation_fraction is not None and not frac <= th.saturation_fraction:
+        out.append(f"{model.model}: DESO actuators saturate {100 * frac:.3g} % of the time, "
+                   f"above {100 * th.saturation_fraction:g} %")
     return out
 
 
@@ -164,7 +156,7 @@ def evidence(topology: Topology, settings: VerifySettings) -> str:
 
 
 def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
-           graphs: tuple[Graph, ...] | None = None,
+           graphs: tuple[Graph, ...] | None = None, record: bool = False,
            progress: Callable[[float], None] | None = None, **simulate_options) -> Verification:
     """Simulate the fleet with the given gains and compare the metrics with the thresholds.
 
@@ -177,11 +169,12 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
         The topology's ``verify:`` section by default.
     graphs : tuple of Graph, optional
         Graph matrices, when the caller has them already.
+    record : bool
+        Keep whole trajectories (for figures and ``--save``); the metrics never need them.
     progress : callable, optional
         Called with the completed fraction of the simulation.
     **simulate_options
-        Passed to :func:`uuvsynth.simulate.simulate_runs` (``plant``, ``nominal``, ``initial``,
-        ``record_dt``).
+        Passed to :func:`uuvsynth.simulate.simulate_runs` (``plant``, ``nominal``, ``initial``).
 
     Raises
     ------
@@ -192,8 +185,9 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
     models = ("linear", "nonlinear") if s.model == "both" else (s.model,)
     laws = ("deso", "baseline") if s.baseline else ("deso",)
     runs = tuple(Run(m, law) for m in models for law in laws)
+    act = resolve(s.actuators, simulate_options.get("nominal", NOMINAL).params)
     trajectories = simulate_runs(topology, graphs or topology_graphs(topology), gains, runs, settings=s,
-                                 progress=progress, **simulate_options)
+                                 record=record, progress=progress, actuators=act, **simulate_options)
     metrics = {(tr.model, tr.law): run_metrics(tr) for tr in trajectories}
     results = []
     for m in models:
@@ -201,5 +195,5 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
         ratio = None if base is None else (base.e_p / deso.e_p if deso.e_p > 0 else float("inf"))
         results.append(ModelResult(m, deso, base, ratio))
     failures = tuple(f for r in results for f in _failures(r, s.thresholds))
-    return Verification(not failures, failures, s.thresholds, tuple(results), evidence(topology, s), s,
+    return Verification(not failures, failures, s.thresholds, tuple(results), evidence(topology, s), s, act,
                         tuple(trajectories))

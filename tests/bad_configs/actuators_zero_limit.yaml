@@ -1,0 +1,5 @@
+# expect: verify.actuators.limits[2]
+followers: [F1, F2, F3, F4]
+edges: [[F1, F2], [F2, F3], [F3, F4]]
+leader: [F1]
+verify: {actuators: {limits: [60, 2, 0, 2, 1.5]}}

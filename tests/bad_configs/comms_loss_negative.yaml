@@ -1,0 +1,5 @@
+# expect: verify.comms.loss
+followers: [F1, F2, F3, F4]
+edges: [[F1, F2], [F2, F3], [F3, F4]]
+leader: [F1]
+verify: {comms: {rate: 2, loss: -0.1}}

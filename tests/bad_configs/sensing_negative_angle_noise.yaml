@@ -1,0 +1,5 @@
+# expect: verify.sensing.angle_noise
+followers: [F1, F2, F3, F4]
+edges: [[F1, F2], [F2, F3], [F3, F4]]
+leader: [F1]
+verify: {sensing: {rate: 10, angle_noise: -1e-3}}

@@ -1,0 +1,136 @@
+"""Stage 6b — actuators: what the vehicle can deliver of the generalised force τ the law demands.
+
+The 5-DOF model of SPEC A2 is a fully actuated abstraction: τ = [X, Y, Z, M, N] (N, N m). A real
+REMUS 100 has one propeller (surge) and two pairs of fins (rudder: sway force and yaw moment;
+stern planes: heave force and pitch moment), so each component of τ is bounded, and the fins and
+the propeller take time to reach a command. This module turns ``verify.actuators`` into numbers
+(:func:`resolve`) and gives the simulator the saturation and lag it applies:
+
+* the plant receives ``τ_applied``: the demanded τ clipped to ``±limits``, then through a
+  first-order lag ``τ̇_applied = (clip(τ) − τ_applied) / T`` when a time constant is given;
+* the linear model (49) clips its input ``u`` to ``±accel_limit``.
+
+REMUS 100 preset
+----------------
+Derived from the actuator data of T. I. Fossen's vehicle model ``remus100.py`` in the Python
+Vehicle Simulator (github.com/cybergalactic/PythonVehicleSimulator, version of 2025-05-13; the same
+data as ``remus100.m`` of the MSS toolbox), at the reference speed ``U = 1.5 m/s`` at which SPEC A2
+linearises the cross-flow terms. Propeller: 1525 rpm maximum, diameter 0.14 m, thrust deduction
+0.1, advance speed ``V_a = 0.944 U``, thrust coefficient linear in the advance number
+``J_a = V_a / (n D)`` between ``K_T(0) = 0.4566`` and ``K_T(0.6632) = 0.1798``, water 1026 kg/m³,
+time constant 1 s. Fins: rudder and stern planes ±15°, each pair of area ``2 × 0.00665 m²``, lift
+slopes 0.5 (rudder) and 0.7 (stern planes), at ``x = −L/2 = −0.8 m``, time constant 0.1 s. So::
+
+    X_max = (1 − t) ρ D⁴ (K_T0 n² + (K_Tmax − K_T0)/J_max · V_a/D · n)  ≈ 66.6 N  (forward thrust at U;
+                                                                                 reverse gives more)
+    Y_max = ½ ρ U² A_r C_Lr δ_max ≈ 2.01 N,   N_max = 0.8 m · Y_max ≈ 1.61 N m
+    Z_max = ½ ρ U² A_s C_Ls δ_max ≈ 2.81 N,   M_max = 0.8 m · Z_max ≈ 2.25 N m
+
+The fins couple force and moment; bounding each component on its own is the fully actuated
+abstraction's inner box. The preset also bounds the linear model: ``accel_limit = τ_max / M``
+(the diagonal of SPEC A2's inertia), the acceleration those forces give a vehicle at rest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .models import VehicleParameters
+from .scenario import ActuatorSettings
+
+
+@dataclass(frozen=True)
+class Remus100Actuators:
+    """REMUS 100 actuator data (Fossen, Python Vehicle Simulator ``remus100.py``; see the module)."""
+
+    speed: float = 1.5  # m/s, reference speed U
+    rho: float = 1026.0  # kg/m³
+    n_max_rpm: float = 1525.0
+    propeller_diameter: float = 0.14  # m
+    thrust_deduction: float = 0.1
+    wake_factor: float = 0.944  # V_a = wake_factor · U
+    KT_0: float = 0.4566
+    KT_max: float = 0.1798
+    Ja_max: float = 0.6632
+    fin_area: float = 2 * 0.00665  # m², each pair (rudder, stern planes)
+    CL_rudder: float = 0.5
+    CL_stern: float = 0.7
+    fin_max_deg: float = 15.0
+    fin_arm: float = 0.8  # m, |x_r| = |x_s| = L/2 with L = 1.6 m
+    T_propeller: float = 1.0  # s
+    T_fin: float = 0.1  # s
+
+    def thrust(self) -> float:
+        """Forward propeller thrust at ``n_max`` and the reference speed (N)."""
+        n = self.n_max_rpm / 60.0
+        D = self.propeller_diameter
+        Va = self.wake_factor * self.speed
+        KT_slope = (self.KT_max - self.KT_0) / self.Ja_max
+        return (1 - self.thrust_deduction) * self.rho * D**4 * (self.KT_0 * n * n + KT_slope * (Va / D) * n)
+
+    def fin_force(self, lift_slope: float) -> float:
+        """Lift of one fin pair at full deflection and the reference speed (N)."""
+        return 0.5 * self.rho * self.speed**2 * self.fin_area * lift_slope * math.radians(self.fin_max_deg)
+
+    def limits(self) -> tuple[float, ...]:
+        """``[X, Y, Z, M, N]`` bounds (N, N m)."""
+        Y, Z = self.fin_force(self.CL_rudder), self.fin_force(self.CL_stern)
+        return (self.thrust(), Y, Z, self.fin_arm * Z, self.fin_arm * Y)
+
+    def time_constants(self) -> tuple[float, ...]:
+        return (self.T_propeller,) + (self.T_fin,) * 4
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """Actuator numbers the simulator applies (``None``: that part is unlimited).
+
+    Attributes
+    ----------
+    limits : ndarray, shape (5,) or None
+        ``|τ_k| ≤ limits[k]`` on the nonlinear model (N, N m).
+    time_constant : ndarray, shape (5,) or None
+        First-order lag per DOF (s).
+    accel_limit : ndarray, shape (5,) or None
+        ``|u_k| ≤ accel_limit[k]`` on the linear model (m/s², rad/s²).
+    deso_input : {"applied", "commanded"}
+    source : str
+        Where the numbers come from, for reports.
+    """
+
+    limits: np.ndarray | None = None
+    time_constant: np.ndarray | None = None
+    accel_limit: np.ndarray | None = None
+    deso_input: str = "applied"
+    source: str = "none"
+
+    @property
+    def limited(self) -> bool:
+        return self.limits is not None or self.time_constant is not None or self.accel_limit is not None
+
+    def saturate_tau(self, tau: np.ndarray) -> np.ndarray:
+        return tau if self.limits is None else np.clip(tau, -self.limits, self.limits)
+
+    def saturate_u(self, u: np.ndarray) -> np.ndarray:
+        return u if self.accel_limit is None else np.clip(u, -self.accel_limit, self.accel_limit)
+
+
+UNLIMITED = Actuators()
+
+
+def resolve(settings: ActuatorSettings, params: VehicleParameters = VehicleParameters()) -> Actuators:
+    """Numbers for ``verify.actuators``: a preset's derivation, or the file's own values."""
+    arr = lambda v: None if v is None else np.array(v, dtype=float)  # noqa: E731
+    if settings.preset == "remus100":
+        data = Remus100Actuators()
+        limits = np.array(data.limits())
+        accel = arr(settings.accel_limit) if settings.accel_limit is not None else limits / params.M_diag
+        return Actuators(limits, np.array(data.time_constants()), accel, settings.deso_input,
+                         "REMUS 100 preset (Fossen, remus100.py, at 1.5 m/s)")
+    if settings.ideal:
+        return Actuators(deso_input=settings.deso_input)
+    return Actuators(arr(settings.limits), arr(settings.time_constant), arr(settings.accel_limit),
+                     settings.deso_input, "verify.actuators")
