@@ -18,7 +18,7 @@ from pathlib import Path
 from uuvsynth.certificate import design
 from uuvsynth.config import load_topology, parse_topology
 from uuvsynth.scenario import VerifySettings
-from uuvsynth.simulate import Run, simulate, simulate_runs
+from uuvsynth.simulation import Run, simulate, simulate_runs
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNS = tuple(Run(m, law) for m in ("linear", "nonlinear") for law in ("deso", "baseline"))

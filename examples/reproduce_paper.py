@@ -26,7 +26,7 @@ print(f"λ̄ = {d.analysis.lambda0:.6f}, L_s = {np.round(d.synthesis.L_s, 3)}, K
 print(f"certified: {d.certificate.certified}, ρ_obs = {d.certificate.monodromy.rho_obs:.4f}, "
       f"ρ_ctl = {d.certificate.monodromy.rho_ctl:.4f}")
 
-v = uuvsynth.verify(top, d.synthesis.gains)
+v = uuvsynth.verify(top, d.synthesis.gains, record=True)  # whole trajectories, for the figures
 for r in v.models:
     print(f"{r.model:9s} DESO: e_p = {r.deso.e_p:.4f} m, e_v = {r.deso.e_v:.4f} m/s, e_d = {r.deso.e_d:.4f}; "
           f"comparison law: e_p = {r.baseline.e_p:.4f} m; ratio {r.baseline_ratio:.1f}")

@@ -14,8 +14,8 @@ from uuvsynth.certificate import design
 from uuvsynth.config import load_topology
 from uuvsynth.models import VehicleParameters
 from uuvsynth.scenario import ActuatorSettings, DisturbanceTerm
-from uuvsynth.simulate import disturbance_for
-from uuvsynth.verify import verify
+from uuvsynth.simulation import disturbance_for
+from uuvsynth.verification import verify
 
 
 def test_remus100_limits_follow_from_the_cited_data():

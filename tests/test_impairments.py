@@ -15,7 +15,7 @@ from uuvsynth.config import load_topology
 from uuvsynth.impairments import Network
 from uuvsynth.models import NOMINAL
 from uuvsynth.scenario import ActuatorSettings, CommsSettings, LeaderSettings, SensingSettings, VerifySettings
-from uuvsynth.verify import verify
+from uuvsynth.verification import verify
 
 DT = 1e-3
 
@@ -188,7 +188,7 @@ def test_held_packets_match_an_independent_sampled_data_simulation():
     """
     from uuvsynth.config import parse_topology
     from uuvsynth.scenario import DisturbanceTerm
-    from uuvsynth.simulate import simulate
+    from uuvsynth.simulation import simulate
 
     top = parse_topology({"followers": 2, "edges": [[1, 2]], "leader": [1]}, "two.yaml")
     d = design(top)

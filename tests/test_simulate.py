@@ -13,12 +13,12 @@ from uuvsynth.certificate import design
 from uuvsynth.config import load_topology, parse_topology
 from uuvsynth.scenario import DisturbanceTerm, VerifySettings
 from uuvsynth.errors import ConfigError
-from uuvsynth.simulate import (
+from uuvsynth.simulation import (
     InitialState, Run, mode_signal, paper_disturbance, simulate, simulate_runs,
 )
 from uuvsynth.topology import DENSE_LIMIT
 from uuvsynth.synthesis import A_0s, A_s, B_0s, C_s
-from uuvsynth.verify import run_metrics
+from uuvsynth.verification import run_metrics
 
 CONST_D = (0.2, -0.15, 0.1, 0.02, -0.03)
 
@@ -117,7 +117,7 @@ def test_custom_disturbance_terms_and_followers():
             {"type": "sinusoid", "value": [0, 0, 1, 0, 0], "frequency": 2.0, "phase": 0.5},
         ]},
     }, "t.yaml")
-    from uuvsynth.simulate import disturbance_for
+    from uuvsynth.simulation import disturbance_for
 
     dist = disturbance_for(top.verify, 2)
     v = dist.value(3.0, 3.0)

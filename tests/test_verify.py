@@ -12,7 +12,7 @@ from uuvsynth.certificate import design
 from uuvsynth.config import load_topology, parse_topology
 from uuvsynth.scenario import DisturbanceTerm, Thresholds, VerifySettings, override_verify
 from uuvsynth.errors import SimulationError
-from uuvsynth.verify import verify
+from uuvsynth.verification import verify
 
 
 @pytest.fixture(scope="module")

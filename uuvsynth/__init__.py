@@ -3,7 +3,8 @@
 The pipeline, one module per stage (imports go one way)::
 
     yamlio → config (+ scenario) → topology → spectra → synthesis → certificate
-           → models → actuators → impairments → closedloop → simulate → verify → report → cli
+           → models → actuators → closedloop → impairments → integrate → simulation → verification
+           → report (+ plots) → cli
 
 Quick start::
 
@@ -15,7 +16,8 @@ Quick start::
     v.passed, v.models[1].deso.e_p
 
 Names are imported on first use, so ``import uuvsynth`` stays light: cvxpy is loaded only when a
-design is synthesised, matplotlib only for figures.
+design is synthesised, matplotlib only for figures. (So that a function is never shadowed by a
+module of the same name, no module is named like a function exported here.)
 """
 
 from __future__ import annotations
@@ -34,10 +36,10 @@ _EXPORTS = {
     "report": ("gains_document", "load_gains"),
     "scenario": ("ActuatorSettings", "CommsSettings", "SensingSettings", "StartSettings", "Thresholds",
                  "VerifySettings", "override_verify"),
-    "simulate": ("Run", "Trajectory", "simulate", "simulate_runs"),
+    "simulation": ("Run", "Trajectory", "simulate", "simulate_runs"),
     "spectra": ("Analysis", "analyze", "check_assumptions"),
     "synthesis": ("Gains", "Synthesis", "synthesize"),
-    "verify": ("Verification", "verify"),
+    "verification": ("Verification", "verify"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 

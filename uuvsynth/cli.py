@@ -287,7 +287,7 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
     from .certificate import dwell_map
     from .spectra import analyze as run_analyze
     from .spectra import check_assumptions
-    from .verify import verify as run_verify
+    from .verification import verify as run_verify
 
     top = load_topology(topology)
     settings = override_verify(top.verify, model=model, duration=duration, dt=dt, integrator=integrator,

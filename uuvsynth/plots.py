@@ -14,8 +14,8 @@ from .certificate import DwellMap
 from .config import Topology
 from .errors import ConfigError
 from .report import write_atomic
-from .simulate import Trajectory
-from .verify import Verification
+from .simulation import Trajectory
+from .verification import Verification
 
 MAX_DISTURBANCE_FIGURES = 8  # one figure per follower (paper Fig. 6–9), for the first few followers
 _POS_UNITS = ("x (m)", "y (m)", "z (m)", "θ (rad)", "ψ (rad)")
@@ -106,8 +106,11 @@ def _forces(plt, tr: Trajectory, limits) -> object:
         ax.semilogy(tr.t, np.maximum(tr.series.tau[:, k], 1e-6), color="C0", lw=1.2, label="demanded max_i |τ|")
         ax.semilogy(tr.t, np.maximum(tr.series.tau_applied[:, k], 1e-6), color="C2", lw=1.0, ls="--",
                     label="applied max_i |τ|")
+        top = float(np.nanmax(tr.series.tau[:, k]))
         if limits is not None:
             ax.axhline(limits[k], color="k", lw=0.9, ls=":", label=f"limit {limits[k]:.3g}")
+            top = max(top, float(limits[k]))
+        ax.set_ylim(bottom=1e-3 * top)  # three decades: the idle start would squash the rest
         ax.set_ylabel(_TAU_UNITS[k])
         ax.grid(alpha=0.3, which="both")
         ax.legend(loc="upper right", fontsize=8)

@@ -28,7 +28,7 @@ from .yamlio import read_yaml
 from .errors import ConfigError
 from .spectra import Analysis
 from .synthesis import Gains, LmiResult, lift
-from .verify import RunMetrics, Verification
+from .verification import RunMetrics, Verification
 
 GAINS_SCHEMA = "uuvsynth/gains/1"
 

@@ -5,7 +5,7 @@ file (SPEC B1): duration and step, the disturbance, the plant's uncertainty, whe
 start, and the impairments of a real acoustic network and real actuators — sampled noisy sensing,
 delayed lossy communication and actuator limits. Everything here only records what was asked; the
 stages that simulate it are :mod:`uuvsynth.actuators`, :mod:`uuvsynth.impairments` and
-:mod:`uuvsynth.simulate`. Every impairment is off by default, so the paper's scenario is unchanged.
+:mod:`uuvsynth.simulation`. Every impairment is off by default, so the paper's scenario is unchanged.
 """
 
 from __future__ import annotations

@@ -24,7 +24,6 @@ import functools
 import warnings
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from .config import N_DOF, DesignSettings
@@ -167,6 +166,8 @@ class _LmiProblem:
 @functools.lru_cache(maxsize=None)
 def _riccati_lmi(S_key: bytes, n: int, objective: str) -> _LmiProblem:
     """Compiled-once problem for ``T F(Y) T ≼ −εI``, ``DYD ≽ εI`` with constant ``S``."""
+    import cvxpy as cp  # only synthesis needs it; certifying given gains never imports it
+
     S = np.frombuffer(S_key).reshape(n, n)
     Y = cp.Variable((n, n), symmetric=True)
     A_t = cp.Parameter((n, n))
@@ -202,6 +203,8 @@ def lmi_matrix(Y: np.ndarray, A: np.ndarray, S: np.ndarray, lambda0: float, alph
 
 
 def _solver_options(settings: DesignSettings) -> dict:
+    import cvxpy as cp
+
     tol = settings.tolerance
     if settings.solver == "CLARABEL":
         return dict(solver=cp.CLARABEL, tol_gap_abs=tol, tol_gap_rel=tol, tol_feas=tol, max_iter=200)
@@ -210,6 +213,8 @@ def _solver_options(settings: DesignSettings) -> dict:
 
 def _solve_once(lmi: _LmiProblem, what: str, A: np.ndarray, D: np.ndarray, c: float, lambda0: float,
                 alpha: float, settings: DesignSettings) -> np.ndarray:
+    import cvxpy as cp
+
     lmi.A_t.value = (A * D[None, :]) / D[:, None]  # D⁻¹ A D
     lmi.R.value = np.diag(c / D)
     lmi.G.value = np.eye(A.shape[0]) * (c * c / settings.gamma)

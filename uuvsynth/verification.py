@@ -17,7 +17,7 @@ from .actuators import Actuators, resolve
 from .config import Topology
 from .models import NOMINAL
 from .scenario import Thresholds, VerifySettings
-from .simulate import Run, Trajectory, simulate_runs
+from .simulation import Run, Trajectory, simulate_runs
 from .synthesis import Gains
 from .topology import Graph, topology_graphs
 
@@ -174,7 +174,7 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
     progress : callable, optional
         Called with the completed fraction of the simulation.
     **simulate_options
-        Passed to :func:`uuvsynth.simulate.simulate_runs` (``plant``, ``nominal``, ``initial``).
+        Passed to :func:`uuvsynth.simulation.simulate_runs` (``plant``, ``nominal``, ``initial``).
 
     Raises
     ------
