@@ -9,9 +9,8 @@ import pytest
 import scipy.integrate as si
 
 from conftest import CONFIGS, EXAMPLES, TWO_MODE_COUNTEREXAMPLE, with_dwell
-from uuvsynth.certificate import (
-    all_orders_bound, certify, controller_error_matrix, design, dwell_map, monodromy, observer_error_matrix,
-)
+from uuvsynth.certificate import certify, design
+from uuvsynth.periodic import all_orders_bound, controller_error_matrix, dwell_map, monodromy, observer_error_matrix
 from uuvsynth.config import load_topology, parse_topology
 from uuvsynth.errors import SolverError, TopologyError
 from uuvsynth.spectra import analyze
@@ -139,7 +138,7 @@ def test_all_orders_bound_is_an_upper_bound_on_the_cyclic_rate():
     doc = load_topology(CONFIGS / "paper_switching.yaml")
     random_top = replace(doc, schedule=replace(doc.schedule, order="random"))
     d = design(random_top)
-    b_obs, b_ctl, m = all_orders_bound(d.analysis, d.synthesis.L_s, d.synthesis.K_s)
+    b_obs, b_ctl, m = all_orders_bound(d.analysis.graphs, random_top.schedule, d.synthesis.L_s, d.synthesis.K_s)
     cyc = monodromy(d.analysis, d.synthesis.L_s, d.synthesis.K_s)
     M = len(doc.schedule.sequence)
     assert m >= M

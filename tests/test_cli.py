@@ -179,3 +179,26 @@ def test_python_dash_m(tmp_path):
 
     r = subprocess.run([sys.executable, "-m", "uuvsynth", "certify", FIXED], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("PASS")
+
+
+def test_outputs_get_normal_permissions_and_devices_are_not_replaced(tmp_path):
+    import os
+    import stat
+
+    out = tmp_path / "g.yaml"
+    mask = os.umask(0o022)
+    try:
+        assert run("design", FIXED, "-o", out).exit_code == 0
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o644  # not the 0600 of a temporary file
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    import threading
+
+    got = []
+    reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()))
+    reader.start()
+    assert run("design", FIXED, "-o", fifo).exit_code == 0
+    reader.join(10)
+    assert stat.S_ISFIFO(fifo.stat().st_mode) and got and got[0].startswith(b"schema: uuvsynth/gains/1")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 import pytest
 from click.testing import CliRunner
 
@@ -104,3 +106,106 @@ def test_override_names_the_option():
     s = override_design(DesignSettings(), observer_decay=1.0, paper_strict=None)
     assert s.observer_decay == 1.0 and s.paper_strict is False
     assert DesignSettings(paper_strict=True).alpha_o == 0.0
+
+
+# --------------------------------------------------------------------------------------------------
+# YAML 1.2 numbers, everywhere a number goes
+# --------------------------------------------------------------------------------------------------
+
+BASE = """followers: [F1, F2, F3, F4]
+modes:
+  G1: {{edges: [[F1, F2, {w}], [F2, F3], [F3, F4]], leader: {{F1: {b}}}}}
+  G2: {{edges: [[F1, F2]], leader: [F1]}}
+schedule: {{sequence: [G1, G2], dwell: [{dwell}, 0.5]}}
+formation: {{F2: [{x}, 5, 0, 0, 0]}}
+design: {{observer_decay: {ao}, controller_decay: {ac}, gamma: {gamma}, tolerance: {tol}}}
+verify:
+  duration: {duration}
+  dt: {dt}
+  record_dt: {rdt}
+  seed: {seed}
+  uncertainty: {unc}
+  leader: {{start: [{ls}, 5, 5, 0, 0], velocity: [{lv}, 0.3, 0.05, 0, 0.02]}}
+  start: {{spread: {spread}, yaw: {yaw}}}
+  disturbance:
+    - {{type: step, time: {ts}, value: [{dv}, 0, 0, 0, 0]}}
+    - {{type: sinusoid, value: [0.1, 0, 0, 0, 0], frequency: {freq}, phase: {phase}}}
+  sensing: {{rate: {srate}, noise: {noise}, angle_noise: {anoise}, latency: {lat}}}
+  comms: {{rate: {crate}, delay: {delay}, loss: {loss}}}
+  actuators: {{limits: [{lim}, 2, 3, 2, 1.5], time_constant: {tc}, accel_limit: {al}}}
+  thresholds: {{e_p: {ep}, e_v: {ev}, e_d: {ed}, baseline_ratio: {br}, saturation_fraction: {sf}}}
+"""
+# every numeric field, written the way YAML 1.1 reads as a string: exponent without a dot or sign
+LITERALS = dict(w="2e-1", b="2E+0", dwell="1e0", x="-5e0", ao="1.5e0", ac="2e-1", gamma="1e1", tol="1e-9",
+                duration="1.2e1", dt="1e-3", rdt="2e-2", seed="3e0", unc="1.1e0", ls="5e0", lv="5e-1", spread="1e0",
+                yaw="1e-1", ts="2e0", dv="1e-1", freq="5e-1", phase="-2e-1", srate="1e1", noise="2e-2",
+                anoise="3e-3", lat="1e-1", crate="5e0", delay="2e-1", loss="5e-2", lim="6e1", tc="1e-1", al="3e-2",
+                ep="5e-2", ev="5e-2", ed="1e-1", br="5e0", sf="2.5e-1")
+
+
+def test_every_numeric_field_reads_yaml_12_floats(tmp_path):
+    p = tmp_path / "t.yaml"
+    p.write_text(BASE.format(**LITERALS))
+    top = load_topology(p)
+    v = float
+    s = top.verify
+    got = dict(w=top.modes[0].edges[0][2], b=top.modes[0].pins[0][1], dwell=top.schedule.dwell[0],
+               x=top.formation[1][0], ao=top.design.observer_decay, ac=top.design.controller_decay,
+               gamma=top.design.gamma, tol=top.design.tolerance, duration=s.duration, dt=s.dt, rdt=s.record_dt,
+               seed=s.seed, unc=s.uncertainty, ls=s.leader.start[0], lv=s.leader.velocity[0], spread=s.start.spread,
+               yaw=s.start.yaw, ts=s.disturbance[0].time, dv=s.disturbance[0].value[0], freq=s.disturbance[1].frequency,
+               phase=s.disturbance[1].phase, srate=s.sensing.rate, noise=s.sensing.noise,
+               anoise=s.sensing.angle_noise, lat=s.sensing.latency, crate=s.comms.rate, delay=s.comms.delay,
+               loss=s.comms.loss, lim=s.actuators.limits[0], tc=s.actuators.time_constant[0],
+               al=s.actuators.accel_limit[0], ep=s.thresholds.e_p, ev=s.thresholds.e_v, ed=s.thresholds.e_d,
+               br=s.thresholds.baseline_ratio, sf=s.thresholds.saturation_fraction)
+    assert set(got) == set(LITERALS)
+    for key, literal in LITERALS.items():
+        assert got[key] == v(literal), key
+    assert isinstance(s.seed, int)
+
+
+@pytest.mark.parametrize("text", ["1e-3", "1.0e6", "1E+3", "-2e-1", "6.02E23", ".5e1"])
+def test_yaml_12_float_forms(text):
+    from uuvsynth.yamlio import parse_yaml
+
+    assert parse_yaml(f"x: {text}", "t.yaml") == {"x": float(text)}
+    assert parse_yaml("x: 10", "t.yaml") == {"x": 10} and isinstance(parse_yaml("x: 10", "t.yaml")["x"], int)
+
+
+@pytest.mark.parametrize("text,expected", [("1e", "the string '1e'"), ("1.2.3", "the string '1.2.3'"),
+                                           ("fast", "the string 'fast'"), ("'1e-3'", "the string '1e-3'")])
+def test_strings_that_are_not_numbers_still_fail(tmp_path, text, expected):
+    p = tmp_path / "t.yaml"
+    p.write_text(f"followers: 2\nedges: [[1, 2]]\nleader: [1]\nverify: {{dt: {text}}}\n")
+    with pytest.raises(ConfigError, match=rf"verify.dt: expected a number, got {expected}"):
+        load_topology(p)
+
+
+def test_gains_files_read_yaml_12_floats(tmp_path):
+    from uuvsynth.report import read_gains
+
+    text = (CONFIGS / "paper_fixed.yaml").read_text()
+    src = tmp_path / "t.yaml"
+    src.write_text(text)
+    gains = tmp_path / "g.yaml"
+    assert CliRunner().invoke(main, ["design", str(src), "-o", str(gains)]).exit_code == 0
+    doc = gains.read_text().replace("L_s: [", "L_s: [5e1, 2e2, 2.7e2] #", 1)
+    gains.write_text(doc)
+    g = read_gains(gains)
+    np.testing.assert_array_equal(g.deployed.gains.L_s, [50.0, 200.0, 270.0])
+
+
+def test_sizes_the_machine_cannot_hold_are_refused_at_once(tmp_path):
+    import time
+
+    p = tmp_path / "huge.yaml"
+    p.write_text("followers: 100000000\nedges: [[1, 2]]\nleader: [1]\n")
+    start = time.perf_counter()
+    r = CliRunner().invoke(main, ["design", str(p)])
+    assert time.perf_counter() - start < 2.0  # refused before any work, on any machine
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "followers: a topology of 100,000,000 followers" in r.stderr and "GB, more than the" in r.stderr
+    p.write_text("followers: 2\nedges: [[1, 2]]\nleader: [1]\nverify: {duration: 1e6}\n")
+    r = CliRunner().invoke(main, ["verify", str(p)])
+    assert r.exit_code == 2 and "verify.duration: 1e+06 s at dt = 0.001 s is 1e+09 time steps, more than the 2e+07" in r.stderr

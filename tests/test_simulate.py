@@ -17,7 +17,7 @@ from uuvsynth.simulation import (
     InitialState, Run, mode_signal, paper_disturbance, simulate, simulate_runs,
 )
 from uuvsynth.topology import DENSE_LIMIT
-from uuvsynth.synthesis import A_0s, A_s, B_0s, C_s
+from uuvsynth.channel import A_0s, A_s, B_0s, C_s
 from uuvsynth.verification import run_metrics
 
 CONST_D = (0.2, -0.15, 0.1, 0.02, -0.03)

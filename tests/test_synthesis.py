@@ -12,7 +12,8 @@ import scipy.linalg as sla
 from uuvsynth import synthesis
 from uuvsynth.config import DesignSettings
 from uuvsynth.errors import InfeasibleError, SolverError
-from uuvsynth.synthesis import A_0s, A_s, B_0s, C_s, lift, synthesize
+from uuvsynth.channel import A_0s, A_s, B_0s, C_s, lift
+from uuvsynth.synthesis import synthesize
 
 LAMBDA_BAR = 0.12061475842818316  # paper switching set, λ_min of G1 (a path of 4 pinned at one end)
 

@@ -28,17 +28,19 @@ __version__ = "0.1.0"
 
 _EXPORTS = {
     "actuators": ("Actuators",),
-    "certificate": ("Certificate", "Check", "Design", "DwellMap", "Monodromy", "certify", "design", "dwell_map",
-                    "monodromy"),
+    "certificate": ("Certificate", "Design", "certify", "design"),
     "config": ("DesignSettings", "Topology", "load_topology", "override_design", "parse_topology"),
     "errors": ("ConfigError", "InfeasibleError", "SimulationError", "SolverError", "TopologyError", "UuvsynthError"),
     "models": ("Plant", "VehicleParameters"),
+    "periodic": ("DwellMap", "Monodromy", "dwell_map", "monodromy"),
+    "recertify": ("Check", "Deployed", "GainsCertificate", "certify_gains"),
     "report": ("gains_document", "load_gains"),
     "scenario": ("ActuatorSettings", "CommsSettings", "SensingSettings", "StartSettings", "Thresholds",
                  "VerifySettings", "override_verify"),
     "simulation": ("Run", "Trajectory", "simulate", "simulate_runs"),
     "spectra": ("Analysis", "analyze", "check_assumptions"),
-    "synthesis": ("Gains", "Synthesis", "synthesize"),
+    "channel": ("Gains",),
+    "synthesis": ("Synthesis", "synthesize"),
     "verification": ("Verification", "verify"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}

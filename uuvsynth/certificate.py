@@ -4,90 +4,26 @@ Checks, each kept with its value and limit:
 
 1. ``P ≻ 0``, ``X ≻ 0`` and the balanced LMI matrices rebuilt from the returned numbers have largest
    eigenvalue ≤ −ε/2 (A7.1);
-2. for every mode and every eigenvalue λ > 0 of ``H_σ``: ``max Re eig(A_s − λ L_s C_s) ≤ −α_o`` and
-   ``max Re eig(A_0s + λ B_0s K_s) ≤ −α_c`` (A7.2); zero eigenvalues are listed with their nodes;
-3. Assumption 2 (fixed) or 3 (switching) (A7.3);
-4. cyclic schedules: spectral radius of the one-period monodromy matrices, ``ρ(Φ_obs) < 1`` and
-   ``ρ(Φ_ctl) < 1`` (A7.4) — the exact test; joint connectivity alone does not imply it.
-   Random-order schedules have no exact test; they get a sufficient one (every product of
-   ``m`` dwell intervals contracts in the 2-norm, a bound on the joint spectral radius), and
-   otherwise statistical evidence from ``verify`` (A7.5).
+2–4. the certificate from the numbers (:mod:`uuvsynth.recertify`), which needs the gains only:
+   per-eigenvalue decay rates of every mode (A7.2), Assumption 2 or 3 (A7.3), and for switching
+   schedules the exact monodromy test or the all-orders bound (A7.4–A7.5, :mod:`uuvsynth.periodic`).
 """
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.linalg as sla
 
+from .channel import lift
 from .config import DesignSettings, Topology
-from .errors import SolverError
+from .errors import InfeasibleError, SolverError
+from .periodic import Monodromy, dwell_map
+from .recertify import Check, Deployed, certify_analysis
 from .spectra import Analysis, analyze, check_assumptions
-from .synthesis import A_0s, A_s, B_0s, C_s, LmiResult, Synthesis, lift, lmi_matrix, synthesize
-from .topology import Graph
+from .synthesis import LmiResult, Synthesis, lmi_matrix, synthesize
 
-EIG_TOL = 1e-8  # (1/s) slack on the decay-rate checks: rounding of eig on well-conditioned 3×3 blocks
 LIFT_TOL = 1e-6  # relative deviation allowed between the full-formulation gains and L_s ⊗ I_5
-JSR_PRODUCTS = 4096  # most products the all-orders bound of a random schedule may enumerate
-
-
-@dataclass(frozen=True)
-class Check:
-    """One certificate check: ``value`` compared against ``limit``."""
-
-    name: str
-    value: float
-    limit: float
-    passed: bool
-    detail: str = ""
-
-
-@dataclass(frozen=True)
-class Monodromy:
-    """One-period monodromy of the observer and tracking error systems (A7.4).
-
-    Attributes
-    ----------
-    rho_obs, rho_ctl : float
-        Spectral radii of Φ_obs (3N × 3N) and Φ_ctl (2N × 2N).
-    period : float
-        Σ τ_k (s).
-    rate_obs, rate_ctl : float
-        ``ln ρ / period`` (1/s): negative when the error decays.
-    """
-
-    rho_obs: float
-    rho_ctl: float
-    period: float
-
-    @property
-    def rate_obs(self) -> float:
-        return float(np.log(self.rho_obs) / self.period)
-
-    @property
-    def rate_ctl(self) -> float:
-        return float(np.log(self.rho_ctl) / self.period)
-
-
-@dataclass(frozen=True)
-class DwellMap:
-    """ρ(Φ_obs), ρ(Φ_ctl) of the cyclic sequence for a common dwell time τ per entry (A7.5).
-
-    Attributes
-    ----------
-    dwell : ndarray, shape (G,)
-        Common dwell times (s).
-    rho_obs, rho_ctl : ndarray, shape (G,)
-    stable : tuple of (float, float)
-        Closed ranges of the grid where both radii are below 1.
-    """
-
-    dwell: np.ndarray
-    rho_obs: np.ndarray
-    rho_ctl: np.ndarray
-    stable: tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
@@ -104,6 +40,8 @@ class Certificate:
         For cyclic schedules.
     notes : tuple of str
         What the user should know though nothing failed (inaccurate solve accepted, zero eigenvalues).
+    hints : tuple of str
+        When not certified: what binds and what to try.
     """
 
     certified: bool
@@ -111,6 +49,7 @@ class Certificate:
     checks: tuple[Check, ...]
     monodromy: Monodromy | None
     notes: tuple[str, ...]
+    hints: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -125,116 +64,6 @@ class Design:
     def exit_code(self) -> int:
         """0 certified, 1 not certified (SPEC B3)."""
         return 0 if self.certificate.certified else 1
-
-
-# --------------------------------------------------------------------------------------------------
-# Closed-loop matrices
-# --------------------------------------------------------------------------------------------------
-
-
-def observer_blocks(L_s: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """``A_s − λ L_s C_s`` for each λ, shape (len(lam), 3, 3) — the decoupled (65)."""
-    return A_s[None] - np.asarray(lam)[:, None, None] * np.outer(L_s, C_s[0])[None]
-
-
-def controller_blocks(K_s: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """``A_0s + λ B_0s K_s`` for each λ, shape (len(lam), 2, 2) — the decoupled (66)."""
-    return A_0s[None] + np.asarray(lam)[:, None, None] * np.outer(B_0s[:, 0], K_s)[None]
-
-
-def observer_error_matrix(H: np.ndarray, L_s: np.ndarray) -> np.ndarray:
-    """``I_N ⊗ A_s − H ⊗ L_s C_s`` of (59) for one channel, shape (3N, 3N), node-major; H dense."""
-    n = H.shape[0]
-    return np.kron(np.eye(n), A_s) - np.kron(H, np.outer(L_s, C_s[0]))
-
-
-def controller_error_matrix(H: np.ndarray, K_s: np.ndarray) -> np.ndarray:
-    """``I_N ⊗ A_0s + H ⊗ B_0s K_s`` of (61) for one channel, shape (2N, 2N), node-major; H dense."""
-    n = H.shape[0]
-    return np.kron(np.eye(n), A_0s) + np.kron(H, np.outer(B_0s[:, 0], K_s))
-
-
-def _radius(M: np.ndarray) -> np.ndarray:
-    """Spectral radius over the last two axes."""
-    return np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
-
-
-def _transitions(graphs: tuple[Graph, ...], sequence, L_s, K_s, dwell: np.ndarray):
-    """expm of each sequence entry's error matrices, for each dwell in ``dwell`` (shape (G, k))."""
-    obs, ctl = [], []
-    for k, mode in enumerate(sequence):
-        H = graphs[mode].dense_H()
-        tau = dwell[:, k][:, None, None]
-        obs.append(sla.expm(observer_error_matrix(H, L_s)[None] * tau))
-        ctl.append(sla.expm(controller_error_matrix(H, K_s)[None] * tau))
-    return obs, ctl
-
-
-def _period_product(factors: list[np.ndarray]) -> np.ndarray:
-    """Π_{k=M..1} factors[k] (the first entry acts first), batched over the leading axis."""
-    out = factors[0]
-    for F in factors[1:]:
-        out = F @ out
-    return out
-
-
-def monodromy(analysis: Analysis, L_s: np.ndarray, K_s: np.ndarray) -> Monodromy:
-    """Exact one-period test of a cyclic schedule (A7.4).
-
-    ``Φ_obs = Π_{k=M..1} expm((I_N ⊗ A_s − H_σk ⊗ L_s C_s) τ_k)``, likewise ``Φ_ctl``; the full error
-    system is block triangular, so these two radii decide its stability.
-    """
-    sched = analysis.topology.schedule
-    dwell = np.asarray(sched.dwell)[None, :]
-    obs, ctl = _transitions(analysis.graphs, sched.sequence, L_s, K_s, dwell)
-    return Monodromy(
-        rho_obs=float(_radius(_period_product(obs))[0]),
-        rho_ctl=float(_radius(_period_product(ctl))[0]),
-        period=sched.period,
-    )
-
-
-def all_orders_bound(analysis: Analysis, L_s: np.ndarray, K_s: np.ndarray) -> tuple[float, float, int]:
-    """Upper bound on the joint spectral radius of the schedule's transition matrices (random order).
-
-    For the longest product length ``m`` with ``M^m ≤ JSR_PRODUCTS``, returns
-    ``max ‖Π‖₂^(1/m)`` over all products of ``m`` entries, for the observer and the tracking error,
-    and ``m``. A value below 1 proves convergence for every order of the entries; above 1 proves
-    nothing.
-    """
-    sched = analysis.topology.schedule
-    obs, ctl = _transitions(analysis.graphs, sched.sequence, L_s, K_s, np.asarray(sched.dwell)[None, :])
-    entries = len(sched.sequence)
-    m = max(1, int(np.floor(np.log(JSR_PRODUCTS) / np.log(max(entries, 2)))))
-    bounds = []
-    for mats in (np.stack([o[0] for o in obs]), np.stack([c[0] for c in ctl])):
-        prods = mats
-        for _ in range(m - 1):  # all products of length m, built by one more factor at a time
-            prods = (mats[:, None] @ prods[None]).reshape(-1, *mats.shape[1:])
-        bounds.append(float(np.max(np.linalg.norm(prods, ord=2, axis=(1, 2))) ** (1.0 / m)))
-    return bounds[0], bounds[1], m
-
-
-def dwell_map(analysis: Analysis, L_s: np.ndarray, K_s: np.ndarray, dwell: np.ndarray) -> DwellMap:
-    """ρ(Φ_obs) and ρ(Φ_ctl) of the cyclic sequence with one common dwell time per entry.
-
-    Parameters
-    ----------
-    dwell : ndarray, shape (G,)
-        Common dwell times to evaluate (s).
-    """
-    sched = analysis.topology.schedule
-    dwell = np.asarray(dwell, dtype=float)
-    grid = np.repeat(dwell[:, None], len(sched.sequence), axis=1)
-    obs, ctl = _transitions(analysis.graphs, sched.sequence, L_s, K_s, grid)
-    rho_obs, rho_ctl = _radius(_period_product(obs)), _radius(_period_product(ctl))
-    ok = (rho_obs < 1) & (rho_ctl < 1)
-    stable = []
-    for good, run in itertools.groupby(range(dwell.size), key=lambda i: ok[i]):
-        idx = list(run)
-        if good:
-            stable.append((float(dwell[idx[0]]), float(dwell[idx[-1]])))
-    return DwellMap(dwell, rho_obs, rho_ctl, tuple(stable))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -253,29 +82,6 @@ def _lmi_checks(r: LmiResult) -> list[Check]:
         Check(f"{label} residual", worst, -r.margin / 2, worst <= -r.margin / 2,
               "largest eigenvalue of the balanced LMI matrix rebuilt in NumPy"),
     ]
-
-
-def _margin_checks(analysis: Analysis, syn: Synthesis) -> list[Check]:
-    checks = []
-    s = syn.settings
-    for mode in analysis.modes:
-        lam = mode.positive
-        if lam.size == 0:
-            continue
-        for label, blocks, alpha in (
-            ("observer", observer_blocks(syn.L_s, lam), s.alpha_o),
-            ("controller", controller_blocks(syn.K_s, lam), s.alpha_c),
-        ):
-            re = np.max(np.linalg.eigvals(blocks).real, axis=1)
-            k = int(np.argmax(re))
-            value = float(re[k])
-            # Decay at least α (up to EIG_TOL) and strictly stable even when α = 0.
-            passed = value <= -alpha + EIG_TOL and value < 0
-            checks.append(Check(
-                f"{label} decay, mode {mode.name}", value, -alpha, passed,
-                f"max Re eig over {lam.size} eigenvalues λ > 0; worst at λ = {lam[k]:.6g}",
-            ))
-    return checks
 
 
 def _lift_checks(syn: Synthesis) -> list[Check]:
@@ -313,34 +119,46 @@ def certify(analysis: Analysis, syn: Synthesis) -> Certificate:
             notes.append(f"{r.name} LMI: solver status '{r.status}', accepted because the NumPy check passed")
         checks += lmi
     checks += _lift_checks(syn)
-    checks += _margin_checks(analysis, syn)
-    a = analysis.assumption
-    checks.append(Check(a.name, a.lambda_min, 0.0, a.holds,
-                        "smallest eigenvalue of " + ("H" if top.schedule is None else "the sum of H over one cycle")
-                        + (f"; unreachable: {', '.join(a.unreachable)}" if a.unreachable else "")))
-    for mode in analysis.modes:
-        for c in mode.components:
-            if not c.pinned:
-                notes.append(f"mode {mode.name}: eigenvalue 0 on component {{{', '.join(c.names)}}} "
-                             "(not reached by the leader in this mode)")
-
-    mono = None
-    sched = top.schedule
-    if sched is not None and sched.order == "cyclic":
-        mono = monodromy(analysis, syn.L_s, syn.K_s)
-        for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
-            checks.append(Check(f"monodromy rho_{name}", rho, 1.0, rho < 1.0,
-                                f"one period {mono.period:g} s, rate {rate:.4g} 1/s"))
-    elif sched is not None:
-        b_obs, b_ctl, m = all_orders_bound(analysis, syn.L_s, syn.K_s)
-        for name, b in (("obs", b_obs), ("ctl", b_ctl)):
-            checks.append(Check(f"all-orders bound {name}", b, 1.0, b < 1.0,
-                                f"max ‖product of {m} transitions‖₂^(1/{m}) (sufficient, not exact)"))
-        notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
-                     "and `uuvsynth verify` gives statistical evidence")
-
+    s = syn.settings
+    numbers = certify_analysis(analysis, Deployed(syn.gains, s.alpha_o, s.alpha_c, "design"))
+    checks += numbers.checks
+    notes += numbers.notes
     reasons = tuple(f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
-    return Certificate(not reasons, reasons, tuple(checks), mono, tuple(notes))
+    hints = () if not reasons else _hints(analysis, syn, checks)
+    return Certificate(not reasons, reasons, tuple(checks), numbers.monodromy, tuple(notes), hints)
+
+
+SUGGEST = "`uuvsynth analyze {file} --suggest 3` proposes links or pins that raise it"
+DWELL_GRID = 200  # common dwell times the hint of a failed monodromy scans
+
+
+def binding(analysis: Analysis) -> str:
+    """Where λ0 comes from: its mode, component and value — what limits every gain."""
+    mode = next(m for m in analysis.modes if m.name == analysis.lambda0_mode)
+    comp = min((c for c in mode.components if c.positive.size), key=lambda c: c.positive[0])
+    shown = ", ".join(comp.names[:6]) + (f" … ({len(comp.names)} followers)" if len(comp.names) > 6 else "")
+    return (f"the binding eigenvalue is λ0 = {analysis.lambda0:.6g} of mode {mode.name}, component {{{shown}}}; "
+            + SUGGEST.format(file=analysis.topology.source))
+
+
+def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str, ...]:
+    out = []
+    failed = {c.name for c in checks if not c.passed}
+    if any(name.startswith(("observer decay", "controller decay")) for name in failed):
+        out.append(binding(analysis))
+    if any(name.startswith("monodromy") for name in failed):
+        unreached = [f"in {m.name} {', '.join('{' + ', '.join(c.names) + '}' for c in m.components if not c.pinned)}"
+                     for m in analysis.modes if any(not c.pinned for c in m.components)]
+        sched = analysis.topology.schedule
+        grid = np.linspace(0.02, max(4.0, 4 * max(sched.dwell)), DWELL_GRID)
+        m = dwell_map(analysis, syn.L_s, syn.K_s, grid)
+        stable = ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in m.stable) or f"none up to {grid[-1]:.3g} s"
+        out.append("the leader does not reach every component in every mode — "
+                   + ("; ".join(unreached) or "no mode leaves one out")
+                   + f" — so estimation errors there run open loop between the modes that reach them; "
+                   f"stable common dwell times per mode: {stable} "
+                   f"(`uuvsynth analyze {analysis.topology.source} --dwell-map`)")
+    return tuple(out)
 
 
 def design(topology: Topology, settings: DesignSettings | None = None) -> Design:
@@ -362,5 +180,9 @@ def design(topology: Topology, settings: DesignSettings | None = None) -> Design
         topology = replace(topology, design=settings)
     analysis = analyze(topology)
     check_assumptions(analysis)
-    syn = synthesize(analysis.lambda0, topology.design, switching=topology.switching)
-    return Design(analysis, syn, certify(analysis, syn))
+    try:
+        syn = synthesize(analysis.lambda0, topology.design, switching=topology.switching)
+        return Design(analysis, syn, certify(analysis, syn))
+    except (InfeasibleError, SolverError) as exc:
+        msg = str(exc) if str(exc).startswith(topology.source) else f"{topology.source}: {exc}"
+        raise type(exc)(f"{msg}; {binding(analysis)}") from None

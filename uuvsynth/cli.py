@@ -84,7 +84,7 @@ def _design_options(fn):
 
 
 def _echo_json(doc) -> None:
-    from .report import dumps
+    from .output import dumps
 
     click.echo(dumps(doc), nl=False)
 
@@ -117,13 +117,14 @@ def design(topology, output, as_json, **overrides):
     """
     from . import report
     from .certificate import design as run_design
+    from .output import dumps, write_atomic
 
     top = load_topology(topology)
     settings = override_design(top.design, **{k: (v.upper() if k == "solver" and v else v) for k, v in overrides.items()})
     d = run_design(top, settings)
     output = output or f"{Path(topology).stem}.gains.yaml"
     doc = report.gains_document(d)
-    report.write_atomic(output, report.dumps(doc, output))
+    write_atomic(output, dumps(doc, output))
     if as_json:
         _echo_json(doc)
     else:
@@ -134,33 +135,42 @@ def design(topology, output, as_json, **overrides):
 @main.command(epilog="""\b
 Examples:
   uuvsynth certify configs/*.yaml
-  uuvsynth certify configs/*.yaml --junit certify.xml      # CI: publish the JUnit file""")
+  uuvsynth certify configs/*.yaml --junit certify.xml      # CI: publish the JUnit file
+  uuvsynth certify --gains deployed.gains.yaml configs/*.yaml   # do these gains still hold?""")
 @click.argument("topologies", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print [{file, certified, exit_code, reasons}] as JSON.")
+@click.option("--gains", "gains_path", type=click.Path(dir_okay=False),
+              help="Re-certify these deployed gains against each TOPOLOGY (any topology: the hash need not "
+                   "match) instead of designing new ones. NumPy only, no solver.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print [{file, certified, exit_code, reasons}] as JSON (with --gains also lambda0, decay, monodromy).")
 @click.option("--junit", type=click.Path(dir_okay=False), help="Also write a JUnit XML report to this file.")
 @_guarded
-def certify(topologies, as_json, junit):
-    """Design and certify each TOPOLOGY file; one line per file and a total.
+def certify(topologies, gains_path, as_json, junit):
+    """Certify each TOPOLOGY file: design and certify, or with --gains re-certify deployed gains.
 
-    The exit code is the worst over the files (0 all certified, 1 some not certified, 2/3 errors).
-    Nothing is written except the JUnit file.
+    One line per file and a total. The exit code is the worst over the files (0 all certified,
+    1 some not certified, 2/3 errors). Nothing is written except the JUnit file.
     """
     from . import report
-    from .certificate import design as run_design
+    from .output import write_atomic
 
     batch = report.Report()
-    for path in topologies:
-        start = time.perf_counter()
-        try:
-            d = run_design(load_topology(path))
-            outcome = report.Outcome(path, d.exit_code, d.certificate.reasons, d, time.perf_counter() - start)
-        except UuvsynthError as exc:
-            outcome = report.Outcome(path, exc.exit_code, (str(exc),), None, time.perf_counter() - start)
-        batch.add(outcome)
-        if not as_json:
-            click.echo(batch.line(outcome))
+    if gains_path:
+        _certify_deployed(batch, gains_path, topologies, as_json)
+    else:
+        from .certificate import design as run_design
+
+        for path in topologies:
+            start = time.perf_counter()
+            try:
+                outcome = report.design_outcome(path, run_design(load_topology(path)), time.perf_counter() - start)
+            except UuvsynthError as exc:
+                outcome = report.Outcome(path, exc.exit_code, (str(exc),), seconds=time.perf_counter() - start)
+            batch.add(outcome)
+            if not as_json:
+                click.echo(batch.line(outcome))
     if junit:
-        report.write_atomic(junit, batch.junit())
+        write_atomic(junit, batch.junit())
     if as_json:
         _echo_json(batch.json_document())
     else:
@@ -168,11 +178,43 @@ def certify(topologies, as_json, junit):
     return batch.exit_code
 
 
+def _certify_deployed(batch, gains_path: str, topologies, as_json: bool) -> None:
+    """``certify --gains``: every topology re-certified from the gains' numbers, in one batch."""
+    from . import report
+    from .recertify import certify_gains
+    from .spectra import assumption_message
+
+    start = time.perf_counter()
+    loaded = report.read_gains(gains_path)
+    tops, outcomes = [], {}
+    for k, path in enumerate(topologies):
+        try:
+            tops.append((k, load_topology(path)))
+        except UuvsynthError as exc:
+            outcomes[k] = report.Outcome(path, exc.exit_code, (str(exc),))
+    certs = certify_gains(loaded.deployed, [top for _, top in tops])
+    each = (time.perf_counter() - start) / max(1, len(topologies))
+    for (k, top), cert in zip(tops, certs):
+        if cert.unreachable:  # SPEC B1/B3: a topology whose assumption fails is an input error (exit 2)
+            outcomes[k] = report.Outcome(top.source, 2, (assumption_message(top, cert.unreachable),), seconds=each)
+        else:
+            outcomes[k] = report.gains_outcome(cert, each)
+            if top.sha256 == loaded.sha256:
+                note = report.recorded_mismatch(loaded.deployed, cert.certified)
+                if note:
+                    click.echo(f"uuvsynth: warning: {note}", err=True)
+    for k in range(len(topologies)):
+        batch.add(outcomes[k])
+        if not as_json:
+            click.echo(batch.line(outcomes[k]))
+
+
 @main.command(epilog="""\b
 Examples:
   uuvsynth analyze configs/example1.yaml             # spectrum, then exit 2: 3, 4 unreachable
   uuvsynth analyze configs/paper_switching.yaml --dwell-map
-  uuvsynth analyze configs/paper_switching.yaml --dwell-map --dwell-range 0.05 3 --points 300 --json""")
+  uuvsynth analyze configs/paper_switching.yaml --dwell-map --dwell-range 0.05 3 --points 300 --json
+  uuvsynth analyze configs/ring8.yaml --suggest 3          # links or pins that raise λ0 most""")
 @click.argument("topology", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @click.option("--dwell-map", "with_map", is_flag=True,
@@ -180,8 +222,10 @@ Examples:
 @click.option("--dwell-range", nargs=2, type=float, default=(0.02, 4.0), show_default=True, metavar="MIN MAX",
               help="Range of common dwell times for --dwell-map (s).")
 @click.option("--points", type=click.IntRange(2, 100000), default=200, show_default=True, help="Grid points of --dwell-map.")
+@click.option("--suggest", "suggest_count", type=click.IntRange(1, 100), metavar="K",
+              help="Up to K added links or pins per mode that most raise λ0 (greedy, first-order ranked, recomputed).")
 @_guarded
-def analyze(topology, as_json, with_map, dwell_range, points):
+def analyze(topology, as_json, with_map, dwell_range, points, suggest_count):
     """Spectra of H per mode with their components, λ_min and λ̄, and the paper's assumptions.
 
     Exit 0 when the assumption holds, 2 (after printing the analysis) when it does not.
@@ -189,7 +233,7 @@ def analyze(topology, as_json, with_map, dwell_range, points):
     import numpy as np
 
     from . import report
-    from .certificate import dwell_map
+    from .periodic import dwell_map
     from .spectra import analyze as run_analyze
     from .spectra import check_assumptions
     from .synthesis import synthesize
@@ -209,12 +253,65 @@ def analyze(topology, as_json, with_map, dwell_range, points):
         m = dwell_map(analysis, syn.L_s, syn.K_s, np.linspace(lo, hi, points))
         doc["dwell_map"] = report.dwell_map_document(m)
         text.append(report.dwell_map_text(m))
+    if suggest_count:
+        from .suggest import suggest
+
+        picks = suggest(top, suggest_count)
+        final = {mode.name: mode.lambda_min for mode in analysis.modes}
+        for p in picks:
+            final[p.mode] = p.after
+        after = min((x for x in final.values() if x is not None), default=float("nan"))
+        doc["suggestions"] = report.suggestions_document(picks)
+        text.append(report.suggestions_text(picks, analysis.lambda0, after, suggest_count))
     if as_json:
         _echo_json(doc)
     else:
         click.echo("\n".join(text))
     check_assumptions(analysis)
     return 0
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth whatif configs/paper_switching.yaml                 # gains designed now, every single failure
+  uuvsynth whatif configs/ring8.yaml --gains ring8.gains.yaml --pairs --json
+  uuvsynth whatif configs/paper_fixed.yaml || echo "not N-1 secure"   # CI: exit 1 when a failure breaks it""")
+@click.argument("topology", type=click.Path(dir_okay=False))
+@click.option("--gains", "gains_path", type=click.Path(dir_okay=False),
+              help="The deployed gains (any gains file). Default: design them for TOPOLOGY now.")
+@click.option("--pairs", is_flag=True, help=f"Also double failures (all up to 2000 pairs, a seeded sample beyond).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
+@_guarded
+def whatif(topology, gains_path, pairs, as_json):
+    """Every single link, pin and vehicle loss of TOPOLOGY, re-certified and ranked by severity.
+
+    For each loss: λ0 after it, whether the leader still reaches every follower (the unreachable
+    ones named), whether the gains still certify, and the achieved decay rates or monodromy radii.
+    Exit 0 when every single failure keeps the certificate (N-1 secure), 1 otherwise.
+    """
+    from . import report
+    from .recertify import Deployed
+    from .spectra import analyze as run_analyze
+    from .spectra import check_assumptions
+    from .whatif import what_if
+
+    top = load_topology(topology)
+    analysis = run_analyze(top)
+    check_assumptions(analysis)
+    if gains_path:
+        deployed = report.read_gains(gains_path).deployed
+    else:
+        from .certificate import design as run_design
+
+        d = run_design(top)
+        s = d.synthesis.settings
+        deployed = Deployed(d.synthesis.gains, s.alpha_o, s.alpha_c, "designed now for the nominal topology")
+    w = what_if(top, deployed, pairs=pairs)
+    if as_json:
+        _echo_json(report.whatif_document(w, analysis.lambda0))
+    else:
+        click.echo(report.whatif_text(w, analysis.lambda0))
+    return w.exit_code
 
 
 class _ProgressBar:
@@ -282,9 +379,10 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
     """
     import numpy as np
 
-    from . import report
+    from . import report, verify_report
     from .certificate import design as run_design
-    from .certificate import dwell_map
+    from .output import write_atomic
+    from .periodic import dwell_map
     from .spectra import analyze as run_analyze
     from .spectra import check_assumptions
     from .verification import verify as run_verify
@@ -297,8 +395,14 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
     analysis = run_analyze(top)
     check_assumptions(analysis)
     if gains_path:
-        loaded = report.load_gains(gains_path, top)
-        gains, certified, source = loaded.gains, loaded.certified, f"from {gains_path}"
+        from .recertify import certify_analysis
+
+        deployed = report.load_gains(gains_path, top)
+        certified = certify_analysis(analysis, deployed).certified  # from the numbers, never the file's flag
+        note = report.recorded_mismatch(deployed, certified)
+        if note:
+            click.echo(f"uuvsynth: warning: {note}", err=True)
+        gains, source = deployed.gains, f"from {gains_path}"
     else:
         d = run_design(top)
         gains, certified, source = d.synthesis.gains, d.certificate.certified, "designed from the topology"
@@ -312,7 +416,7 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
     finally:
         bar.close()
     if save:
-        report.write_atomic(save, report.trajectories_npz(v, top))
+        write_atomic(save, verify_report.trajectories_npz(v, top))
     if plots_dir:
         from .plots import write_plots
 
@@ -323,7 +427,7 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
         paths = write_plots(v, top, plots_dir, m)
         click.echo(f"wrote {len(paths)} figures to {plots_dir}", err=True)
     if as_json:
-        _echo_json(report.verification_document(v, source, certified))
+        _echo_json(verify_report.verification_document(v, source, certified))
     else:
-        click.echo(report.verification_text(v, top, source, certified))
+        click.echo(verify_report.verification_text(v, top, source, certified))
     return v.exit_code

@@ -22,7 +22,7 @@ import numpy as np
 from .actuators import Actuators
 from .models import ForceTerms, Kinematics, Plant, acceleration, feedback_linearization, linearized_input
 from .scenario import LeaderSettings
-from .synthesis import Gains
+from .channel import Gains
 from .topology import Graph
 
 @dataclass(frozen=True)

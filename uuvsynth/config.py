@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from .errors import ConfigError
+from .resources import check_design
 from .scenario import VerifySettings, parse_verify
 from .yamlio import N_DOF, Reader, join, kind, read_yaml
 
@@ -161,22 +162,24 @@ class Topology:
 
 
 def _followers(r: Reader, node: Any) -> tuple[str, ...]:
-    if isinstance(node, int) and not isinstance(node, bool):
-        if node < 1:
-            raise r.fail("followers", f"need at least one follower, got {node}")
-        return tuple(str(i) for i in range(1, node + 1))
+    if isinstance(node, (int, float)) and not isinstance(node, bool):
+        count = r.integer(node, "followers", minimum=1)
+        check_design(f"{r.source}: followers", count, [0])  # before building a name per follower
+        return tuple(str(i) for i in range(1, count + 1))
     items = r.sequence(node, "followers", nonempty=True)
     names: list[str] = []
+    seen: set[str] = set()
     for k, item in enumerate(items):
         if isinstance(item, bool) or not isinstance(item, (str, int)) or str(item).strip() == "":
             raise r.fail(f"followers[{k}]", f"a follower name must be a non-empty string, got {kind(item)}")
-        if str(item) in names:
+        if str(item) in seen:
             raise r.fail(f"followers[{k}]", f"duplicate follower '{item}'; give each follower once")
+        seen.add(str(item))
         names.append(str(item))
     return tuple(names)
 
 
-def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]) -> Mode:
+def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...], index: dict[str, int]) -> Mode:
     r.mapping(node, path, ("edges", "leader"))
     edges: dict[tuple[int, int], float] = {}
     for k, edge in enumerate(r.sequence(node.get("edges", []), join(path, "edges"))):
@@ -184,8 +187,8 @@ def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]
         items = r.sequence(edge, epath)
         if len(items) not in (2, 3):
             raise r.fail(epath, f"an edge is [a, b] or [a, b, weight], got {len(items)} items")
-        i = r.follower(items[0], f"{epath}[0]", followers)
-        j = r.follower(items[1], f"{epath}[1]", followers)
+        i = r.follower(items[0], f"{epath}[0]", index)
+        j = r.follower(items[1], f"{epath}[1]", index)
         if i == j:
             raise r.fail(epath, f"self-loop on '{followers[i]}'; an edge joins two different followers")
         w = r.number(items[2], f"{epath}[2]", minimum=0.0) if len(items) == 3 else 1.0
@@ -202,11 +205,11 @@ def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]
     leader = node.get("leader", [])
     if isinstance(leader, dict):
         for key, w in leader.items():
-            i = r.follower(key, f"{lpath}.{key}", followers)
+            i = r.follower(key, f"{lpath}.{key}", index)
             pins[i] = r.number(w, f"{lpath}.{key}", minimum=0.0)
     else:
         for k, item in enumerate(r.sequence(leader, lpath)):
-            i = r.follower(item, f"{lpath}[{k}]", followers)
+            i = r.follower(item, f"{lpath}[{k}]", index)
             if i in pins:
                 raise r.fail(f"{lpath}[{k}]", f"follower '{followers[i]}' is pinned twice")
             pins[i] = 1.0
@@ -285,6 +288,7 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     if "schema" in top and top["schema"] != SCHEMA:
         raise r.fail("schema", f"unsupported schema {top['schema']!r}; this version reads {SCHEMA!r}")
     followers = _followers(r, top["followers"])
+    index = {name: k for k, name in enumerate(followers)}
 
     if "modes" in top:
         for key in ("edges", "leader"):
@@ -293,12 +297,13 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
         mode_nodes = top["modes"]
         if not isinstance(mode_nodes, dict) or not mode_nodes:
             raise r.fail("modes", "expected a non-empty mapping of mode name to {edges, leader}")
-        modes = tuple(_mode(r, node, f"modes.{name}", str(name), followers) for name, node in mode_nodes.items())
+        modes = tuple(_mode(r, node, f"modes.{name}", str(name), followers, index) for name, node in mode_nodes.items())
     elif "edges" in top or "leader" in top:
-        modes = (_mode(r, {k: top[k] for k in ("edges", "leader") if k in top}, "", "fixed", followers),)
+        modes = (_mode(r, {k: top[k] for k in ("edges", "leader") if k in top}, "", "fixed", followers, index),)
     else:
         raise r.fail("", "no graph: give 'edges' and 'leader' (fixed topology) or 'modes' (switching set)")
 
+    check_design(f"{source}: followers", len(followers), [len(m.edges) for m in modes])
     schedule = None
     if len(modes) > 1:
         if "schedule" not in top:
@@ -312,7 +317,7 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     if not isinstance(offsets, dict):
         raise r.fail("formation", f"expected a mapping of follower to [x, y, z, theta, psi], got {kind(offsets)}")
     for key, vec in offsets.items():
-        i = r.follower(key, f"formation.{key}", followers)
+        i = r.follower(key, f"formation.{key}", index)
         formation[i] = list(r.vector(vec, f"formation.{key}"))
 
     name = top.get("name", Path(source).stem)
@@ -327,7 +332,7 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
         schedule=schedule,
         formation=tuple(tuple(row) for row in formation),
         design=_design(r, top.get("design", {})),
-        verify=parse_verify(r, top.get("verify", {}), followers),
+        verify=parse_verify(r, top.get("verify", {}), index),
         source=source,
         sha256=sha256,
     )

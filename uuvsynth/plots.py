@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .certificate import DwellMap
+from .periodic import DwellMap
 from .config import Topology
 from .errors import ConfigError
-from .report import write_atomic
+from .output import write_atomic
 from .simulation import Trajectory
 from .verification import Verification
 

@@ -1,34 +1,31 @@
-"""Stage 9 — documents and text for people and pipelines: gains file (SPEC B4), summaries, JUnit.
+"""Stage 12 — documents and text of certification: analysis, design, the gains file (SPEC B4), batches.
 
-Nothing here computes control quantities; it formats what the earlier stages returned. Files are
-written atomically (temporary file in the same directory, then rename), so a failed run never
-leaves a partial file behind.
+Nothing here computes control quantities; it formats what the earlier stages returned and reads
+gains files back. Verification reports are in :mod:`uuvsynth.verify_report`; files are written by
+:func:`uuvsynth.output.write_atomic`.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
-import io
-import json
-import math
-import os
-import platform
-import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 
-from .certificate import Certificate, Design, DwellMap
-from .config import Topology
-from .yamlio import read_yaml
+from .channel import Gains, lift
 from .errors import ConfigError
-from .spectra import Analysis
-from .synthesis import Gains, LmiResult, lift
-from .verification import RunMetrics, Verification
+from .output import fmt, plain, vec, versions
+from .recertify import Deployed, GainsCertificate
+from .yamlio import read_yaml
+
+if TYPE_CHECKING:
+    from .certificate import Certificate, Design
+    from .whatif import FailureResult, WhatIf
+    from .config import Topology
+    from .periodic import DwellMap
+    from .spectra import Analysis
+    from .synthesis import LmiResult
 
 GAINS_SCHEMA = "uuvsynth/gains/1"
 
@@ -36,34 +33,6 @@ GAINS_SCHEMA = "uuvsynth/gains/1"
 # --------------------------------------------------------------------------------------------------
 # Plain data
 # --------------------------------------------------------------------------------------------------
-
-
-def plain(obj: Any) -> Any:
-    """NumPy arrays and scalars to lists and floats; NaN and ±inf to None (valid JSON and YAML)."""
-    if isinstance(obj, dict):
-        return {str(k): plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return plain(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
-def versions() -> dict[str, str]:
-    """Versions of uuvsynth, Python and the numerical stack, recorded in every output."""
-    out = {"python": platform.python_version()}
-    for pkg in ("uuvsynth", "numpy", "scipy", "cvxpy", "clarabel"):
-        try:
-            out[pkg] = importlib.metadata.version(pkg)
-        except importlib.metadata.PackageNotFoundError:
-            out[pkg] = "unknown"
-    return out
 
 
 def analysis_document(analysis: Analysis) -> dict:
@@ -108,6 +77,7 @@ def certificate_document(cert: Certificate) -> dict:
             "rate_obs": mono.rate_obs, "rate_ctl": mono.rate_ctl,
         },
         "notes": list(cert.notes),
+        "hints": list(cert.hints),
     }
 
 
@@ -155,56 +125,22 @@ def dwell_map_document(m: DwellMap) -> dict:
 # --------------------------------------------------------------------------------------------------
 
 
-def dumps(doc: Any, path: str | Path | None = None) -> str:
-    """JSON when ``path`` ends in ``.json`` (or is None), else YAML."""
-    if path is None or str(path).endswith(".json"):
-        return json.dumps(plain(doc), indent=2, allow_nan=False) + "\n"
-    return yaml.safe_dump(plain(doc), sort_keys=False, default_flow_style=None, width=120, allow_unicode=True)
-
-
-def write_atomic(path: str | Path, text: str | bytes) -> None:
-    """Write a file so that readers see either the old file or the whole new one, never a part."""
-    path = Path(path)
-    data = text.encode() if isinstance(text, str) else text
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot write here ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 @dataclass(frozen=True)
 class GainsFile:
-    """Gains read back from a gains file, for ``verify --gains``.
+    """A gains file read back: the gains with the decay rates they were designed for, and the hash
+    of the topology file they were designed for."""
 
-    Attributes
-    ----------
-    gains : Gains
-    certified : bool
-        The certificate's verdict recorded in the file.
-    source : str
-    """
-
-    gains: Gains
-    certified: bool
-    source: str
+    deployed: Deployed
+    sha256: str | None
 
 
-def load_gains(path: str | Path, topology: Topology) -> GainsFile:
-    """Read a gains file and check it was designed for ``topology`` (same file hash).
+def read_gains(path: str | Path) -> GainsFile:
+    """Read a gains file (YAML or JSON), for any topology.
 
     Raises
     ------
     ConfigError
-        Unreadable, not a gains file, or designed for another topology file.
+        Unreadable, or not a gains file (one line naming the key).
     """
     doc, _ = read_yaml(path)  # YAML is a superset of JSON
     src = str(path)
@@ -219,28 +155,59 @@ def load_gains(path: str | Path, topology: Topology) -> GainsFile:
 
     if get("schema") != GAINS_SCHEMA:
         raise ConfigError(f"{src}: schema: expected {GAINS_SCHEMA!r}; write the file with `uuvsynth design`")
-    if get("topology", "sha256") != topology.sha256:
+    arrays = []
+    for keys, size in ((("observer", "L_s"), 3), (("controller", "K_s"), 2), (("baseline", "K_s"), 2)):
+        node = get(*keys)
+        if not (isinstance(node, list) and len(node) == size
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in node)):
+            raise ConfigError(f"{src}: {'.'.join(keys)}: expected {size} numbers, got {node!r}")
+        a = np.asarray(node, dtype=float)
+        if not np.all(np.isfinite(a)):
+            raise ConfigError(f"{src}: {'.'.join(keys)}: expected finite numbers, got {node!r}")
+        arrays.append(a)
+    decays = []
+    for key in ("alpha_o", "alpha_c"):
+        value = get("design", key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+            raise ConfigError(f"{src}: design.{key}: expected a decay rate >= 0, got {value!r}")
+        decays.append(float(value))
+    recorded = doc.get("certificate", {}).get("certified") if isinstance(doc.get("certificate"), dict) else None
+    sha = doc.get("topology", {}).get("sha256") if isinstance(doc.get("topology"), dict) else None
+    return GainsFile(Deployed(Gains(*arrays), decays[0], decays[1], src, recorded if isinstance(recorded, bool) else None),
+                     sha)
+
+
+def load_gains(path: str | Path, topology: Topology) -> Deployed:
+    """Read a gains file and check it was designed for ``topology`` (same file hash), as ``verify
+    --gains`` requires (SPEC B4).
+
+    Raises
+    ------
+    ConfigError
+        Unreadable, not a gains file, or designed for another topology file.
+    """
+    g = read_gains(path)
+    if g.sha256 != topology.sha256:
         raise ConfigError(
-            f"{src}: topology.sha256: the gains were designed for another version of the topology "
-            f"than {topology.source}; run `uuvsynth design {topology.source}` again"
+            f"{path}: topology.sha256: the gains were designed for another version of the topology "
+            f"than {topology.source}; run `uuvsynth design {topology.source}` again (or `uuvsynth certify "
+            f"--gains {path} {topology.source}` to check them against it)"
         )
-    try:
-        arrays = [np.asarray(get(*k), dtype=float) for k in (("observer", "L_s"), ("controller", "K_s"), ("baseline", "K_s"))]
-    except (TypeError, ValueError):
-        raise ConfigError(f"{src}: observer.L_s / controller.K_s: expected lists of numbers") from None
-    shapes = [(3,), (2,), (2,)]
-    if any(a.shape != s or not np.all(np.isfinite(a)) for a, s in zip(arrays, shapes)):
-        raise ConfigError(f"{src}: observer.L_s / controller.K_s: expected 3 and 2 finite numbers")
-    return GainsFile(Gains(*arrays), bool(get("certificate", "certified")), src)
+    return g.deployed
+
+
+def recorded_mismatch(deployed: Deployed, certified: bool) -> str | None:
+    """One line when the file's own verdict differs from the one recomputed from its numbers."""
+    if deployed.recorded is None or deployed.recorded == certified:
+        return None
+    said, found = ("certified", "NOT certified") if deployed.recorded else ("not certified", "certified")
+    return (f"{deployed.source}: certificate.certified says {said}, but its gains are {found} when the "
+            "certificate is recomputed from the numbers; the recomputed verdict is used")
 
 
 # --------------------------------------------------------------------------------------------------
 # Human-readable text
 # --------------------------------------------------------------------------------------------------
-
-
-def _vec(v: np.ndarray) -> str:
-    return "[" + ", ".join(f"{x:.6g}" for x in np.asarray(v).ravel()) + "]"
 
 
 def describe_topology(top: Topology) -> str:
@@ -255,10 +222,10 @@ def analysis_text(analysis: Analysis) -> str:
     lines = [describe_topology(analysis.topology)]
     for m in analysis.modes:
         lam = "none" if m.lambda_min is None else f"{m.lambda_min:.6f}"
-        lines.append(f"  mode {m.name}: spec(H) = {_vec(m.eigenvalues)}   λ_min = {lam}")
+        lines.append(f"  mode {m.name}: spec(H) = {vec(m.eigenvalues)}   λ_min = {lam}")
         for c in m.components:
             tag = "pinned" if c.pinned else "NOT pinned (eigenvalue 0)"
-            lines.append(f"    component {{{', '.join(c.names)}}}: {tag}, eigenvalues {_vec(c.eigenvalues)}")
+            lines.append(f"    component {{{', '.join(c.names)}}}: {tag}, eigenvalues {vec(c.eigenvalues)}")
     sym = "λ_min(H)" if analysis.topology.schedule is None else "λ̄"
     lines.append(f"  {sym} = {analysis.lambda0:.6f} (mode {analysis.lambda0_mode})")
     a = analysis.assumption
@@ -285,8 +252,8 @@ def design_text(d: Design, output: str | None = None) -> str:
     lines = [
         describe_topology(d.analysis.topology),
         f"  {sym} = {d.analysis.lambda0:.6f} (mode {d.analysis.lambda0_mode})",
-        f"  observer {syn.observer.equation}:   L_s = {_vec(syn.L_s)}   (decay α_o = {s.alpha_o:g} 1/s)",
-        f"  controller {syn.controller.equation}: K_s = {_vec(syn.K_s)}   (decay α_c = {s.alpha_c:g} 1/s)",
+        f"  observer {syn.observer.equation}:   L_s = {vec(syn.L_s)}   (decay α_o = {s.alpha_o:g} 1/s)",
+        f"  controller {syn.controller.equation}: K_s = {vec(syn.K_s)}   (decay α_c = {s.alpha_c:g} 1/s)",
         f"  γ = {s.gamma:g}, objective {s.objective}, formulation {s.formulation}, {s.solver} "
         f"tolerance {s.tolerance:g}, margin ε = {s.margin:g}",
     ]
@@ -301,6 +268,7 @@ def design_text(d: Design, output: str | None = None) -> str:
     passed = sum(c.passed for c in cert.checks)
     lines.append(f"  checks: {passed}/{len(cert.checks)} passed")
     lines += [f"  not certified: {r}" for r in cert.reasons]
+    lines += [f"  hint: {h}" for h in cert.hints]
     verdict = "CERTIFIED" if cert.certified else "NOT CERTIFIED"
     lines.append(f"{verdict}" + (f" — gains written to {output}" if output else ""))
     return "\n".join(lines)
@@ -313,17 +281,38 @@ def design_text(d: Design, output: str | None = None) -> str:
 
 @dataclass(frozen=True)
 class Outcome:
-    """What happened to one file: its exit code (SPEC B3) and, when it got that far, the design."""
+    """What happened to one file: its exit code (SPEC B3), why, and what a line and JSON show."""
 
     file: str
     exit_code: int
     reasons: tuple[str, ...] = ()
-    design: Design | None = None
+    summary: str = ""  # what the line shows after the file name
+    document: dict = field(default_factory=dict)  # more JSON fields
     seconds: float = 0.0
 
     @property
     def certified(self) -> bool:
         return self.exit_code == 0
+
+
+def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
+    """``certify TOPOLOGY``: the design's verdict."""
+    mono = d.certificate.monodromy
+    rho = f"  ρ_obs = {mono.rho_obs:.4f}  ρ_ctl = {mono.rho_ctl:.4f}" if mono else ""
+    return Outcome(file, d.exit_code, d.certificate.reasons, f"λ0 = {d.analysis.lambda0:.6f}{rho}", seconds=seconds)
+
+
+def gains_outcome(cert: GainsCertificate, seconds: float) -> Outcome:
+    """``certify --gains GAINS TOPOLOGY``: the deployed gains' verdict, with the achieved decays."""
+    mono = cert.monodromy
+    decay = (f"decay obs {fmt(cert.decay_obs, 4)} (≥ {cert.alpha_o:g}), ctl {fmt(cert.decay_ctl, 4)} "
+             f"(≥ {cert.alpha_c:g}) 1/s")
+    rho = f", ρ_obs = {mono.rho_obs:.4f}, ρ_ctl = {mono.rho_ctl:.4f}" if mono else ""
+    doc = {"lambda0": cert.lambda0,
+           "decay": {"observer": cert.decay_obs, "controller": cert.decay_ctl},
+           "monodromy": None if mono is None else {"rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl,
+                                                   "period": mono.period}}
+    return Outcome(cert.file, cert.exit_code, cert.reasons, f"λ0 = {cert.lambda0:.6g}, {decay}{rho}", doc, seconds)
 
 
 @dataclass
@@ -341,12 +330,9 @@ class Report:
 
     def line(self, o: Outcome) -> str:
         if o.exit_code == 0:
-            d = o.design
-            mono = d.certificate.monodromy
-            rho = f"  ρ_obs = {mono.rho_obs:.4f}  ρ_ctl = {mono.rho_ctl:.4f}" if mono else ""
-            return f"PASS   {o.file}  λ0 = {d.analysis.lambda0:.6f}{rho}"
+            return f"PASS   {o.file}  {o.summary}"
         if o.exit_code == 1:
-            return f"FAIL   {o.file}  {'; '.join(o.reasons)}"
+            return f"FAIL   {o.file}  " + (f"{o.summary}: " if o.summary else "") + "; ".join(o.reasons)
         return f"ERROR  {'; '.join(o.reasons)} (exit {o.exit_code})"  # the message names the file
 
     def summary(self) -> str:
@@ -356,11 +342,13 @@ class Report:
         return f"{n} file{'s' if n != 1 else ''}: {ok} certified, {bad} not certified, {n - ok - bad} errors"
 
     def json_document(self) -> list[dict]:
-        return [{"file": o.file, "certified": o.certified, "exit_code": o.exit_code, "reasons": list(o.reasons)}
-                for o in self.outcomes]
+        return plain([{"file": o.file, "certified": o.certified, "exit_code": o.exit_code, "reasons": list(o.reasons),
+                       **o.document} for o in self.outcomes])
 
     def junit(self) -> bytes:
         """JUnit XML: one test case per file; not certified is a failure, exit 2–4 an error."""
+        import xml.etree.ElementTree as ET
+
         failures = sum(o.exit_code == 1 for o in self.outcomes)
         errors = sum(o.exit_code > 1 for o in self.outcomes)
         suite = ET.Element("testsuite", name="uuvsynth certify", tests=str(len(self.outcomes)),
@@ -376,160 +364,89 @@ class Report:
 
 
 # --------------------------------------------------------------------------------------------------
-# Verification
+# What-if and suggestions
 # --------------------------------------------------------------------------------------------------
 
-
-def _metrics_document(m: RunMetrics, limits) -> dict:
-    doc = {"e_p": m.e_p, "e_v": m.e_v}
-    if m.e_d is not None:
-        doc["e_d"] = m.e_d
-    doc.update(settling_time=m.settling_time, peak_u=m.peak_u, min_distance=m.min_distance,
-               saturation_fraction=m.saturation_fraction)
-    if m.peak_tau is not None:
-        doc.update(peak_tau=list(m.peak_tau), tau_limits=limits)
-    return doc
+SHOW_HOLDING = 10  # whatif text: every failure that breaks the certificate, then this many that hold
 
 
-def impairments_document(v: Verification) -> dict:
-    """What was simulated: the sensing, communication and actuator models and their numbers."""
-    s, act = v.settings, v.actuators
-    return {
-        "idealised": s.idealised,
-        "sensing": {"rate": s.sensing.rate, "noise": s.sensing.noise, "angle_noise": s.sensing.angle_noise,
-                    "latency": s.sensing.latency},
-        "comms": {"rate": s.comms.rate, "delay": s.comms.delay, "loss": s.comms.loss},
-        "actuators": {"source": act.source, "limits": act.limits, "time_constant": act.time_constant,
-                      "accel_limit": act.accel_limit, "deso_input": act.deso_input},
-    }
+def _failure_document(r: FailureResult) -> dict:
+    mono = r.monodromy
+    return {"failure": r.label,
+            "losses": [{"kind": f.kind, "nodes": list(f.nodes), "mode": f.mode} for f in r.failures],
+            "lambda0": r.lambda0, "assumption_holds": not r.unreachable, "unreachable": list(r.unreachable),
+            "certified": r.certified, "decay": {"observer": r.decay_obs, "controller": r.decay_ctl},
+            "monodromy": None if mono is None else {"rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl},
+            "margin": r.margin, "reasons": list(r.reasons)}
 
 
-def verification_document(v: Verification, gains_source: str, certified: bool) -> dict:
-    """``verify --json`` (SPEC B4), with the impairments that were simulated."""
-    models = {}
-    for r in v.models:
-        entry = {"deso": _metrics_document(r.deso, v.actuators.limits)}
-        if r.baseline is not None:
-            entry["baseline"] = _metrics_document(r.baseline, v.actuators.limits)
-            entry["baseline_ratio"] = r.baseline_ratio
-        models[r.model] = entry
-    th = v.thresholds
-    s = v.settings
-    return plain({
-        "passed": v.passed,
-        "failures": list(v.failures),
-        "thresholds": {"e_p": th.e_p, "e_v": th.e_v, "e_d": th.e_d, "baseline_ratio": th.baseline_ratio,
-                       "saturation_fraction": th.saturation_fraction},
-        "models": models,
-        "evidence": v.evidence,
-        "impairments": impairments_document(v),
-        "gains": {"source": gains_source, "certified": certified},
-        "run": {"duration": s.duration, "dt": s.dt, "seed": s.seed, "uncertainty": s.uncertainty,
-                "disturbance": _disturbance_label(s), "start": {"spread": s.start.spread, "yaw": s.start.yaw},
-                "leader": {"start": list(s.leader.start), "velocity": list(s.leader.velocity)},
-                "integration": integration_document(v.trajectories[0].integration)},
-    })
+def whatif_summary(w: WhatIf) -> str:
+    n, broken = len(w.singles), w.broken
+    if not broken:
+        return f"N-1 secure: {n}/{n} single failures keep the certificate"
+    names = ", ".join(r.label for r in broken[:8]) + (f" and {len(broken) - 8} more" if len(broken) > 8 else "")
+    return f"N-1 NOT secure: {len(broken)}/{n} single failures break the certificate: {names}"
 
 
-def integration_document(i) -> dict:
-    return {"method": i.plan.method, "dt": i.plan.dt, "step": i.plan.h, "fastest_rate": i.plan.fastest_rate,
-            "h_mu": i.plan.stiffness, "steps": i.steps, "error_estimate": i.error_estimate}
+def whatif_document(w: WhatIf, lambda0: float) -> dict:
+    g, dep = w.deployed.gains, w.deployed
+    doc = {"topology": {"name": w.topology.name, "file": w.topology.source},
+           "gains": {"source": dep.source, "L_s": g.L_s, "K_s": g.K_s, "alpha_o": dep.alpha_o, "alpha_c": dep.alpha_c},
+           "lambda0": lambda0, "secure": w.secure, "exit_code": w.exit_code, "summary": whatif_summary(w),
+           "singles": [_failure_document(r) for r in w.singles]}
+    if w.pairs is not None:
+        doc["pairs"] = {"total": w.pairs_total, "evaluated": len(w.pairs), "sampled": len(w.pairs) < w.pairs_total,
+                        "broken": sum(not r.certified for r in w.pairs),
+                        "results": [_failure_document(r) for r in w.pairs]}
+    return plain(doc)
 
 
-def integration_text(i) -> str:
-    p = i.plan
-    how = "RK4 at the grid step" if p.method == "rk4" else "RK4, step from the closed-loop spectrum"
-    return (f"integration: {how}, h = {p.h:g} s (|h μ| = {p.stiffness:.3g}, μ = {p.fastest_rate:.4g} 1/s), "
-            f"{i.steps} steps, local error estimate {i.error_estimate:.2g}")
-
-
-def _disturbance_label(s) -> str:
-    return s.disturbance if isinstance(s.disturbance, str) else "custom"
-
-
-def _fmt(x: float | None, digits: int = 4) -> str:
-    return "—" if x is None else (f"{x:.{digits}g}" if math.isfinite(x) else "inf")
-
-
-def impairments_text(v: Verification) -> str:
-    """One line: which impairments the runs were flown with."""
-    s, act = v.settings, v.actuators
-    if s.idealised:
-        return "idealised: continuous noise-free sensing, no delay, unlimited thrust"
+def _failure_line(r: FailureResult) -> str:
+    head = f"    {'BREAKS' if not r.certified else 'ok    '}  {r.label:32s} λ0 {fmt(r.lambda0, 6):>10s}"
+    if r.unreachable:
+        who = ", ".join(r.unreachable[:6]) + (" …" if len(r.unreachable) > 6 else "")
+        return f"{head}  leader no longer reaches {who}"
     parts = []
-    sn, cm = s.sensing, s.comms
-    if sn.ideal:
-        parts.append("continuous exact sensing")
-    else:
-        rate = "continuous" if sn.rate is None else f"{sn.rate:g} Hz"
-        parts.append(f"sensing {rate}, noise {sn.noise:g} m / {sn.angle_noise:g} rad, latency {sn.latency:g} s")
-    if cm.ideal:
-        parts.append("instant comms")
-    else:
-        rate = "continuous" if cm.rate is None else f"{cm.rate:g} Hz"
-        parts.append(f"comms {rate}, delay {cm.delay:g} s, loss {100 * cm.loss:g} %")
-    if not act.limited:
-        parts.append("unlimited thrust")
-    else:
-        bits = []
-        if act.limits is not None:
-            bits.append("|τ| ≤ [" + ", ".join(_fmt(x, 3) for x in act.limits) + "] N, N m")
-        if act.time_constant is not None:
-            bits.append("lag [" + ", ".join(_fmt(x, 3) for x in act.time_constant) + "] s")
-        if act.accel_limit is not None:
-            bits.append("linear |u| ≤ [" + ", ".join(_fmt(x, 3) for x in act.accel_limit) + "]")
-        parts.append(f"actuators {act.source}: {', '.join(bits)}; DESO integrates the {act.deso_input} input")
-    return "impairments: " + "; ".join(parts)
+    if r.decay_obs is not None:
+        parts.append(f"decay obs {fmt(r.decay_obs)}, ctl {fmt(r.decay_ctl)} 1/s")
+    if r.monodromy is not None:
+        parts.append(f"ρ {r.monodromy.rho_obs:.3f}/{r.monodromy.rho_ctl:.3f}")
+    parts.append(f"margin {fmt(r.margin, 3)} 1/s")
+    return f"{head}  " + ", ".join(parts)
 
 
-def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool) -> str:
-    th = v.thresholds
-    s = v.settings
-    lines = [
-        describe_topology(topology),
-        f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
-        f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
-        f"{_disturbance_label(s)}, uncertainty ×{s.uncertainty:g}",
-        f"  {impairments_text(v)}",
-        f"  {integration_text(v.trajectories[0].integration)}",
-        f"  evidence: {v.evidence}",
-        f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>9s}{'settle (s)':>12s}{'peak |u|':>10s}"
-        f"{'min dist (m)':>14s}{'saturated':>11s}",
-        f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>9s}"
-        + ("" if th.saturation_fraction is None else f"{'':36s}{'≤ ' + _fmt(100 * th.saturation_fraction, 3) + ' %':>11s}"),
-    ]
-    for r in v.models:
-        for law, m in (("DESO (57)", r.deso), ("baseline (101)", r.baseline)):
-            if m is None:
-                continue
-            lines.append(f"  {r.model + ' ' + law:26s}{_fmt(m.e_p):>10s}{_fmt(m.e_v):>11s}{_fmt(m.e_d):>9s}"
-                         f"{_fmt(m.settling_time):>12s}{_fmt(m.peak_u):>10s}{_fmt(m.min_distance):>14s}"
-                         f"{_fmt(100 * m.saturation_fraction, 3) + ' %':>11s}")
-        if r.baseline_ratio is not None:
-            lines.append(f"  {r.model + ' baseline ratio':26s}{_fmt(r.baseline_ratio, 3):>10s}  (≥ {th.baseline_ratio:g})")
-        if r.deso.peak_tau is not None:
-            limits = v.actuators.limits
-            against = "" if limits is None else "  against ±[" + ", ".join(_fmt(x, 3) for x in limits) + "]"
-            lines.append(f"  {r.model + ' peak |τ|':26s}" + ", ".join(_fmt(x) for x in r.deso.peak_tau)
-                         + f"  (N, N, N, N m, N m){against}")
-    lines += [f"  failed: {f}" for f in v.failures]
-    lines.append("PASSED" if v.passed else "FAILED")
+def whatif_text(w: WhatIf, lambda0: float) -> str:
+    g, dep = w.deployed.gains, w.deployed
+    lines = [describe_topology(w.topology),
+             f"  gains: {dep.source}: L_s = {vec(g.L_s)}, K_s = {vec(g.K_s)} (α_o = {dep.alpha_o:g}, "
+             f"α_c = {dep.alpha_c:g} 1/s); λ0 = {lambda0:.6g} before any failure",
+             f"  {len(w.singles)} single failures (links of each mode, pins, vehicles), most severe first:"]
+    holding = [r for r in w.singles if r.certified]
+    lines += [_failure_line(r) for r in w.broken]
+    lines += [_failure_line(r) for r in holding[:SHOW_HOLDING]]
+    if len(holding) > SHOW_HOLDING:
+        lines.append(f"    … and {len(holding) - SHOW_HOLDING} more that keep the certificate (--json lists them all)")
+    if w.pairs is not None:
+        broken = [r for r in w.pairs if not r.certified]
+        what = "all" if len(w.pairs) == w.pairs_total else f"a seeded sample of {len(w.pairs)} of {w.pairs_total}"
+        lines.append(f"  double failures ({what}): {len(broken)} break the certificate"
+                     + (", most severe:" if broken else ""))
+        lines += [_failure_line(r) for r in broken[:SHOW_HOLDING]]
+    lines.append(whatif_summary(w))
     return "\n".join(lines)
 
 
-def trajectories_npz(v: Verification, topology: Topology) -> bytes:
-    """``verify --save``: every recorded array, keyed ``{model}_{law}_{name}``, plus names."""
-    arrays: dict[str, np.ndarray] = {
-        "followers": np.array(topology.followers),
-        "mode_names": np.array([m.name for m in topology.modes]),
-    }
-    for tr in v.trajectories:
-        key = f"{tr.model}_{tr.law}"
-        for name in ("t", "mode", "p", "v", "d", "u", "x_hat", "nu", "tau", "tau_applied", "p0", "v0", "offsets"):
-            value = getattr(tr, name)
-            if value is not None:
-                arrays[f"{key}_{name}"] = value
-        arrays[f"{key}_saturated"] = tr.series.saturated
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
+def suggestions_document(suggestions) -> list[dict]:
+    return plain([{"mode": s.mode, "kind": s.kind, "nodes": list(s.nodes), "lambda_min_before": s.before,
+                   "lambda_min_after": s.after, "first_order_estimate": s.estimate} for s in suggestions])
+
+
+def suggestions_text(suggestions, lambda0_before: float, lambda0_after: float, count: int) -> str:
+    if not suggestions:
+        return f"  --suggest {count}: no added link or pin raises λ_min of any mode"
+    lines = [f"  --suggest {count}: links or pins that raise λ_min most (greedy, each recomputed):"]
+    for s in suggestions:
+        lines.append(f"    mode {s.mode}: add {s.label:24s} λ_min {s.before:.6g} → {s.after:.6g} "
+                     f"(first-order estimate +{s.estimate:.3g}, actual +{s.after - s.before:.3g})")
+    lines.append(f"  λ0 with every suggestion: {lambda0_before:.6g} → {lambda0_after:.6g}")
+    return "\n".join(lines)

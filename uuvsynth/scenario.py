@@ -14,7 +14,8 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .errors import ConfigError
-from .yamlio import N_DOF, Reader, kind
+from .resources import check_steps
+from .yamlio import N_DOF, Reader
 
 MODELS = ("linear", "nonlinear", "both")
 INTEGRATORS = ("auto", "rk4")
@@ -186,7 +187,7 @@ def _names(cls) -> tuple[str, ...]:
 # --------------------------------------------------------------------------------------------------
 
 
-def _disturbance(r: Reader, node: Any, followers: tuple[str, ...]) -> str | tuple[DisturbanceTerm, ...]:
+def _disturbance(r: Reader, node: Any, followers: dict[str, int]) -> str | tuple[DisturbanceTerm, ...]:
     path = "verify.disturbance"
     if isinstance(node, str):
         return r.choice(node, path, ("paper", "none"))
@@ -299,13 +300,11 @@ def _thresholds(r: Reader, node: Any) -> Thresholds:
     return Thresholds(**values)
 
 
-def parse_verify(r: Reader, node: Any, followers: tuple[str, ...]) -> VerifySettings:
+def parse_verify(r: Reader, node: Any, followers: dict[str, int]) -> VerifySettings:
     """Validate the ``verify:`` mapping (keys not given keep their defaults)."""
     v = r.mapping(node, "verify", _names(VerifySettings))
     base = VerifySettings()
-    seed = v.get("seed", base.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise r.fail("verify.seed", f"expected a non-negative integer, got {kind(seed)}")
+    seed = r.integer(v.get("seed", base.seed), "verify.seed")
     return check_verify(r, VerifySettings(
         model=r.choice(v.get("model", base.model), "verify.model", MODELS),
         duration=r.number(v.get("duration", base.duration), "verify.duration", minimum=0.0),
@@ -329,6 +328,7 @@ def check_verify(r: Reader, v: VerifySettings) -> VerifySettings:
     """Checks across fields (also run on the merge of the file and the command line)."""
     if v.dt > v.duration:
         raise r.fail("verify.dt", f"time step {v.dt:g} s is longer than the duration {v.duration:g} s")
+    check_steps(f"{r.source}: verify.duration", v.duration, v.dt)
     for section, rate in (("sensing", v.sensing.rate), ("comms", v.comms.rate)):
         if rate is not None and rate * v.dt > 1.0:
             raise r.fail(f"verify.{section}.rate", f"{rate:g} Hz is faster than the time step {v.dt:g} s allows "
@@ -373,7 +373,7 @@ def override_verify(settings: VerifySettings, source: str = "command line", *, a
         doc["actuators"] = {} if actuators == "none" else {"preset": actuators}
     r = Reader(source)
     try:
-        parsed = parse_verify(r, _merge_sections(settings, doc), ())
+        parsed = parse_verify(r, _merge_sections(settings, doc), {})
         merged = replace(settings, **{k: getattr(parsed, k) for k in doc})
         return check_verify(r, merged)
     except ConfigError as exc:

@@ -26,9 +26,10 @@ from .errors import ConfigError, SimulationError
 from .impairments import Network
 from .integrate import StepPlan, fastest_rate, plan, rk4
 from .models import COS_THETA_MIN, NOMINAL, Plant
+from .resources import check_simulation
 from .scenario import DisturbanceTerm, LeaderSettings, StartSettings, VerifySettings
 from .spectra import largest_eigenvalue
-from .synthesis import Gains
+from .channel import Gains
 from .topology import Graph
 from .yamlio import N_DOF
 
@@ -411,6 +412,7 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
     act = actuators if actuators is not None else resolve(s.actuators, nominal.params)
     dt = s.dt
     n_steps = grid_steps(s.duration, dt, "verify.duration")
+    check_simulation(f"{topology.source}: verify", len(runs) * n, n_steps // max(1, round(s.record_dt / dt)) + 2, record)
     disturbance = disturbance_for(s, n)
     step_at = {grid_steps(t_s, dt, "a disturbance step time") for t_s in disturbance.step_times if 0 < t_s < s.duration}
     modes = mode_signal(topology, n_steps, dt, seeds[0])

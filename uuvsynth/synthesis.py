@@ -26,25 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import N_DOF, DesignSettings
+from .channel import A_0s, A_s, B_0s, C_s, N_DOF, Gains, lift
+from .config import DesignSettings
 from .errors import InfeasibleError, SolverError
 
-# Per-channel extended follower model (49)–(54): x_s = [p; v; d] of one output channel.
-A_s = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
-B_s = np.array([[0.0], [1.0], [0.0]])
-E_s = np.array([[0.0], [0.0], [1.0]])
-C_s = np.array([[1.0, 0.0, 0.0]])
-# Tracking states x̄_s = [p; v] and the leader (51)–(52).
-A_0s = np.array([[0.0, 1.0], [0.0, 0.0]])
-B_0s = np.array([[0.0], [1.0]])
-
-
 SMALL_LAMBDA0 = 1e-3  # below this an infeasible LMI is blamed on the graph, not only on the decay rates
-
-
-def lift(M: np.ndarray, channels: int = N_DOF) -> np.ndarray:
-    """Channel matrix to the full vehicle: ``M ⊗ I_5`` (state order [p(5); v(5); d(5)])."""
-    return np.kron(M, np.eye(channels))
 
 
 @dataclass(frozen=True)
@@ -88,22 +74,6 @@ class LmiResult:
     status: str
     iterations: int
     solve_time_s: float
-
-
-@dataclass(frozen=True)
-class Gains:
-    """The numbers a fleet runs with: channel gains of the DESO (55), the law (57) and the law (101).
-
-    Attributes
-    ----------
-    L_s : ndarray, shape (3,)
-    K_s : ndarray, shape (2,)
-    baseline_K_s : ndarray, shape (2,)
-    """
-
-    L_s: np.ndarray
-    K_s: np.ndarray
-    baseline_K_s: np.ndarray
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@
 A graph keeps its edge list; its matrices are dense NumPy arrays up to ``DENSE_LIMIT`` followers and
 ``scipy.sparse`` CSR above, so that large fleets cost memory in proportion to their edges and small
 ones never import scipy.sparse (re-certifying a deployed design from the command line stays at the
-cost of importing NumPy). Connected components come from the graph itself — boolean reachability
-for small graphs, ``scipy.sparse.csgraph`` for large ones — not from eigenvalues, so whether a
-component is reachable from the leader is decided exactly.
+cost of importing NumPy). Connected components come from the graph itself — label propagation for
+small graphs (batched over many graphs at once), ``scipy.sparse.csgraph`` for large ones — not from
+eigenvalues, so whether a component is reachable from the leader is decided exactly.
 """
 
 from __future__ import annotations
@@ -127,21 +127,45 @@ class Graph:
 
 
 def component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Connected-component label of each of ``n`` nodes for the undirected edges ``(i, j)``."""
+    """Connected-component label of each of ``n`` nodes for the undirected edges ``(i, j)``: the
+    smallest node of its component."""
     if n > DENSE_LIMIT:
         import scipy.sparse as sp
         from scipy.sparse.csgraph import connected_components
 
         adjacency = sp.csr_matrix((np.ones(i.size), (i, j)), shape=(n, n))
-        return connected_components(adjacency, directed=False)[1]
-    reach = np.eye(n, dtype=bool)
-    reach[i, j] = reach[j, i] = True
-    while True:  # transitive closure by squaring: at most log2(n) products of an n × n matrix
-        closed = (reach.astype(np.float32) @ reach.astype(np.float32)) > 0
-        if np.array_equal(closed, reach):
-            break
-        reach = closed
-    return np.argmax(reach, axis=1)  # the smallest node each node reaches labels its component
+        count, labels = connected_components(adjacency, directed=False)
+        smallest = np.full(count, n)
+        np.minimum.at(smallest, labels, np.arange(n))
+        return smallest[labels]
+    linked = np.zeros((1, n, n), dtype=bool)
+    linked[0, i, j] = linked[0, j, i] = True
+    return dense_component_labels(linked)[0]
+
+
+def dense_component_labels(linked: np.ndarray) -> np.ndarray:
+    """Component labels (the smallest node of each component) of a stack of graphs.
+
+    Parameters
+    ----------
+    linked : ndarray of bool, shape (B, n, n)
+        Symmetric adjacency patterns.
+
+    Returns
+    -------
+    ndarray of int, shape (B, n)
+
+    Each node takes the smallest label among itself and its neighbours until nothing changes:
+    as many sweeps as the largest component's diameter, each one array operation over the stack.
+    """
+    B, n = linked.shape[:2]
+    labels = np.broadcast_to(np.arange(n), (B, n)).copy()
+    while True:
+        seen = np.where(linked, labels[:, None, :], n).min(axis=2)
+        new = np.minimum(labels, seen)
+        if np.array_equal(new, labels):
+            return labels
+        labels = new
 
 
 def build_graph(name: str, n: int, i, j, w, b) -> Graph:

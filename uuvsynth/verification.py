@@ -18,7 +18,7 @@ from .config import Topology
 from .models import NOMINAL
 from .scenario import Thresholds, VerifySettings
 from .simulation import Run, Trajectory, simulate_runs
-from .synthesis import Gains
+from .channel import Gains
 from .topology import Graph, topology_graphs
 
 SETTLING_BAND = 0.1  # m: settling time of e_p is the time after which it stays within this band

@@ -137,6 +137,9 @@ class Reader:
         return value
 
     def integer(self, node: Any, path: str, *, minimum: int = 0) -> int:
+        """An integer ``>= minimum``; a float with no fractional part counts (``1e5``)."""
+        if isinstance(node, float) and node.is_integer():
+            node = int(node)
         if isinstance(node, bool) or not isinstance(node, int) or node < minimum:
             raise self.fail(path, f"expected an integer >= {minimum}, got {kind(node)}")
         return node
@@ -166,12 +169,14 @@ class Reader:
             raise self.fail(path, f"expected {length} numbers {what}, got {len(items)}")
         return tuple(self.number(v, f"{path}[{k}]", minimum=minimum, strict=strict) for k, v in enumerate(items))
 
-    def follower(self, node: Any, path: str, followers: tuple[str, ...]) -> int:
-        """0-based index of a follower named in the file."""
-        if isinstance(node, bool) or not isinstance(node, (str, int)) or str(node) not in followers:
-            shown = ", ".join(followers) if len(followers) <= 12 else f"{followers[0]} … {followers[-1]}"
+    def follower(self, node: Any, path: str, followers: dict[str, int]) -> int:
+        """0-based index of a follower named in the file (``followers``: name → index)."""
+        key = str(node)
+        if isinstance(node, bool) or not isinstance(node, (str, int)) or key not in followers:
+            names = list(followers)
+            shown = ", ".join(names) if len(names) <= 12 else f"{names[0]} … {names[-1]}"
             raise self.fail(path, f"unknown follower {node!r} (followers are {shown})")
-        return followers.index(str(node))
+        return followers[key]
 
     def per_dof(self, node: Any, path: str, *, what: str) -> tuple[float, ...]:
         """One positive number for every DOF, or a list of five (``what`` names the order)."""

@@ -1,0 +1,194 @@
+"""The certificate from the numbers (NumPy only): agreement with the design, batches, deployed gains."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import yaml
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import CONFIGS, DATA, EXAMPLES
+from uuvsynth.certificate import design
+from uuvsynth.channel import (
+    controller_blocks, controller_decay, decays_at_least, expm, interval_decay, observer_blocks, observer_decay,
+)
+from uuvsynth.cli import main
+from uuvsynth.config import load_topology, parse_topology
+from uuvsynth.recertify import Deployed, certify_analysis, certify_gains
+from uuvsynth.spectra import analyze
+
+SHIPPED = [p for p in sorted(CONFIGS.glob("*.yaml")) if p.name != "example1.yaml"] + [EXAMPLES / "a74_counterexample.yaml"]
+PAPER = [50.027, 201.31, 270.12], [-6.4304, -9.9311]
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
+def test_numbers_agree_with_the_design_certificate(path):
+    """Every decay, assumption and monodromy check of the design is recomputed identically from the
+    gains alone — by the single-topology route and by the batch."""
+    top = load_topology(path)
+    d = design(top)
+    s = d.synthesis.settings
+    dep = Deployed(d.synthesis.gains, s.alpha_o, s.alpha_c)
+    design_checks = {c.name: c for c in d.certificate.checks if not c.name.startswith(("P ", "X ", "observer LMI",
+                                                                                         "controller LMI", "full "))}
+    for cert in (certify_analysis(d.analysis, dep), certify_gains(dep, [top])[0]):
+        assert cert.certified == d.certificate.certified
+        assert {c.name for c in cert.checks} == set(design_checks)
+        for c in cert.checks:
+            assert c.passed == design_checks[c.name].passed
+            assert c.value == pytest.approx(design_checks[c.name].value, rel=1e-9, abs=1e-12)
+        assert cert.lambda0 == pytest.approx(d.analysis.lambda0, rel=1e-12)
+
+
+@st.composite
+def small_fleets(draw):
+    """A random fleet of 2–12 followers, fixed or with two modes, every follower reached by the union."""
+    n = draw(st.integers(2, 12))
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+
+    def mode():
+        edges = draw(st.lists(st.sampled_from(pairs), unique=True, max_size=len(pairs)))
+        pins = draw(st.lists(st.integers(0, n - 1), unique=True, min_size=1, max_size=3))
+        return {"edges": [[i + 1, j + 1, draw(st.floats(0.2, 3.0))] for i, j in edges], "leader": [p + 1 for p in pins]}
+
+    if draw(st.booleans()):
+        doc = {"followers": n, **mode()}
+    else:
+        doc = {"followers": n, "modes": {"A": mode(), "B": mode()},
+               "schedule": {"dwell": draw(st.sampled_from([0.2, 0.5, 1.0]))}}
+    return parse_topology(doc, "random.yaml")
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(small_fleets(), min_size=1, max_size=6))
+def test_batch_equals_one_topology_at_a_time(tops):
+    """Stacked structure matrices, batched components and spectra against per-component analysis."""
+    dep = Deployed(replace_gains(*PAPER), 2.0, 0.5)
+    batch = certify_gains(dep, tops)
+    for top, b in zip(tops, batch):
+        one = certify_analysis(analyze(top), dep)
+        assert b.certified == one.certified and b.unreachable == one.unreachable
+        assert [c.name for c in b.checks] == [c.name for c in one.checks]
+        for x, y in zip(b.checks, one.checks):
+            assert x.passed == y.passed
+            assert x.value == pytest.approx(y.value, rel=1e-8, abs=1e-9)
+        assert sorted(b.notes) == sorted(one.notes)
+
+
+def replace_gains(L, K):
+    from uuvsynth.channel import Gains
+
+    return Gains(np.array(L, float), np.array(K, float), np.array(K, float))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-50, 50), min_size=3, max_size=3), st.lists(st.floats(-20, 20), min_size=2, max_size=2),
+       st.floats(1e-4, 30))
+def test_closed_form_decay_equals_the_eigenvalues_of_the_blocks(L, K, lam):
+    """Roots of the characteristic polynomials (closed form, polished) against LAPACK's eigvals."""
+    lam = np.array([lam])
+    eo = -np.linalg.eigvals(observer_blocks(np.array(L), lam)).real.max(axis=1)
+    ec = -np.linalg.eigvals(controller_blocks(np.array(K), lam)).real.max(axis=1)
+    scale = 1 + np.abs(eo)
+    # a root of multiplicity m is only resolved to eps^(1/m) by any method: 1e-5 covers triple roots
+    assert abs(observer_decay(L, lam)[0] - eo[0]) <= 1e-5 * scale
+    assert abs(controller_decay(K, lam)[0] - ec[0]) <= 1e-7 * (1 + abs(ec[0]))
+
+
+def test_numpy_expm_equals_scipy():
+    rng = np.random.default_rng(7)
+    for scale in (0.01, 1.0, 30.0):
+        M = rng.normal(size=(20, 9, 9)) * scale
+        ref = np.stack([sla.expm(m) for m in M])
+        np.testing.assert_allclose(expm(M), ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("lo,hi", [(0.12, 3.6), (0.003, 0.3), (1.0, 50.0), (0.5, 0.5)])
+def test_interval_decay_is_the_least_decay_over_the_interval(lo, hi):
+    L, K = np.array(PAPER[0]), np.array(PAPER[1])
+    grid = np.geomspace(lo, hi, 20001) if hi > lo else np.array([lo])
+    o, c = interval_decay(L, K, lo, hi)
+    # a lower bound that the dense grid attains to within its spacing
+    assert float(o) <= observer_decay(L, grid).min() + 1e-9 and float(o) >= observer_decay(L, grid).min() - 1e-5
+    assert float(c) <= controller_decay(K, grid).min() + 1e-9 and float(c) >= controller_decay(K, grid).min() - 1e-5
+    ok_o, ok_c = decays_at_least(L, K, [float(o) - 1e-6, float(o) + 1e-3], lo, hi)
+    assert ok_o[0] and not ok_o[1]
+
+
+@pytest.fixture(scope="module")
+def paper_gains(tmp_path_factory):
+    path = tmp_path_factory.mktemp("g") / "paper.gains.yaml"
+    assert run("design", CONFIGS / "paper_switching.yaml", "-o", path).exit_code == 0
+    return path
+
+
+def test_certify_gains_accepts_the_paper_and_rejects_a_diverging_schedule(paper_gains):
+    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "paper_switching.yaml")
+    assert r.exit_code == 0, r.stdout
+    assert r.stdout.splitlines()[0].startswith(f"PASS   {CONFIGS / 'paper_fixed.yaml'}  λ0 = 0.120615, decay obs 2.01")
+    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_switching.yaml", DATA / "paper_g1_g2.yaml", "--json")
+    assert r.exit_code == 1
+    doc = json.loads(r.stdout)
+    assert [d["certified"] for d in doc] == [True, False]
+    assert set(doc[1]) == {"file", "certified", "exit_code", "reasons", "lambda0", "decay", "monodromy"}
+    assert doc[1]["monodromy"]["rho_obs"] > 1 and doc[0]["monodromy"]["rho_obs"] < 1
+    assert any(x.startswith("monodromy rho_obs") for x in doc[1]["reasons"])
+    assert doc[0]["decay"]["observer"] >= 2.0 and doc[0]["decay"]["controller"] >= 0.5
+
+
+def test_certify_gains_exit_code_is_the_worst_and_junit(paper_gains, tmp_path):
+    junit = tmp_path / "c.xml"
+    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "ring8.yaml",
+            CONFIGS / "example1.yaml", "--junit", junit)
+    assert r.exit_code == 2
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("PASS") and lines[1].startswith("FAIL") and lines[2].startswith("ERROR")
+    assert "followers 3, 4 are not reachable" in lines[2]
+    assert "observer decay, mode fixed" in lines[1]  # a ring of 8 has a smaller λ0 than the paper's
+    assert junit.read_bytes().startswith(b"<?xml")
+
+
+def test_an_edited_gains_file_is_not_certified_and_the_mismatch_is_named(paper_gains, tmp_path):
+    doc = yaml.safe_load(paper_gains.read_text())
+    doc["observer"]["L_s"] = [0.001, 0.001, 0.001]
+    edited = tmp_path / "edited.yaml"
+    edited.write_text(yaml.safe_dump(doc))
+    r = run("verify", CONFIGS / "paper_switching.yaml", "--gains", edited, "--model", "linear", "--duration", "1",
+            "--no-baseline")
+    assert "gains: from " in r.stdout and "(NOT certified)" in r.stdout
+    warning = [x for x in r.stderr.splitlines() if "warning" in x]
+    assert len(warning) == 1 and "certificate.certified says certified, but its gains are NOT certified" in warning[0]
+    r = run("certify", "--gains", edited, CONFIGS / "paper_switching.yaml")
+    assert r.exit_code == 1 and "observer decay, mode G1" in r.stdout and "certificate.certified says" in r.stderr
+
+
+def test_bad_gains_file_is_one_line(tmp_path, paper_gains):
+    doc = yaml.safe_load(paper_gains.read_text())
+    doc["controller"]["K_s"] = ["a", 1]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(doc))
+    r = run("certify", "--gains", bad, CONFIGS / "paper_fixed.yaml")
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1 and "controller.K_s: expected 2 numbers" in r.stderr
+
+
+def test_recertifying_imports_neither_cvxpy_nor_scipy(paper_gains):
+    """The command-line path of `certify --gains` on small fleets is NumPy only (README target)."""
+    code = ("import sys\nfrom uuvsynth.cli import main\n"
+            f"sys.argv = ['uuvsynth', 'certify', '--gains', {str(paper_gains)!r}, {str(CONFIGS / 'paper_switching.yaml')!r}]\n"
+            "try:\n    main()\nexcept SystemExit as exc:\n    code = exc.code\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'cvxpy' or m in ('scipy.linalg', 'scipy.sparse'))\n"
+            "print(code, bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip().splitlines()[-1]
+    assert out == "0 []"

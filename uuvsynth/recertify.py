@@ -1,0 +1,322 @@
+"""Stage 5b — the certificate from the numbers: do *these* gains hold for *this* topology?
+
+Given channel gains ``(L_s, K_s)`` and the decay rates they must achieve (the ones they were
+designed for), a topology is certified when, recomputed here in NumPy from nothing but the
+numbers (SPEC A7.2–A7.5):
+
+1. for every mode and every eigenvalue λ > 0 of ``H_σ``, the achieved decays
+   ``−max Re eig(A_s − λ L_s C_s) ≥ α_o`` and ``−max Re eig(A_0s + λ B_0s K_s) ≥ α_c`` (the roots of
+   the blocks' characteristic polynomials, :mod:`uuvsynth.channel`);
+2. Assumption 2 (fixed) or 3 (switching) holds;
+3. a cyclic schedule's one-period monodromy radii are below 1; a random-order one's all-orders
+   bound is (sufficient only).
+
+A gains file's own ``certified`` flag is never trusted: it is compared with this verdict. The
+design-time certificate (:mod:`uuvsynth.certificate`) adds the LMI residuals to the same checks.
+:func:`certify_gains` batches many small topologies: their structure matrices are stacked, so
+spectra, components and decays are a handful of array operations for all of them at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .channel import Gains, controller_decay, observer_decay
+from .config import Topology
+from .periodic import Monodromy, all_orders_bound, schedule_monodromy
+from .spectra import Analysis, analyze
+from .topology import DENSE_LIMIT, dense_component_labels, topology_graphs
+
+EIG_TOL = 1e-8  # (1/s) slack on the decay-rate checks: rounding of the roots of well-scaled blocks
+BATCH_ENTRIES = 4_000_000  # matrix entries stacked at once (32 MB): larger batches are cut in chunks
+
+
+@dataclass(frozen=True)
+class Check:
+    """One certificate check: ``value`` compared against ``limit``."""
+
+    name: str
+    value: float
+    limit: float
+    passed: bool
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Deployed:
+    """Gains to re-certify, with the decay rates they must achieve.
+
+    Attributes
+    ----------
+    gains : Gains
+    alpha_o, alpha_c : float
+        Required observer and controller decay rates (1/s): those the gains were designed for.
+    source : str
+        Where the gains come from (a file name), for messages.
+    recorded : bool or None
+        The verdict the gains file records; compared with the recomputed one, never trusted.
+    """
+
+    gains: Gains
+    alpha_o: float
+    alpha_c: float
+    source: str = "<gains>"
+    recorded: bool | None = None
+
+
+@dataclass(frozen=True)
+class GainsCertificate:
+    """Verdict on given gains for one topology, with what was achieved beside what was asked.
+
+    Attributes
+    ----------
+    file : str
+        The topology's source.
+    certified : bool
+    reasons : tuple of str
+        One line per failed check.
+    checks : tuple of Check
+    notes : tuple of str
+        Zero eigenvalues (components the leader does not reach in a mode), sufficient-only tests.
+    monodromy : Monodromy or None
+        For cyclic schedules.
+    lambda0 : float
+        Smallest positive structure eigenvalue over the modes (NaN when there is none).
+    lambda0_mode : str
+    decay_obs, decay_ctl : float or None
+        Achieved decay rates (1/s): the least over every mode's positive eigenvalues.
+    binding : tuple of (str, float) or None
+        Mode and eigenvalue at which the observer decay is least.
+    alpha_o, alpha_c : float
+        Required decay rates.
+    unreachable : tuple of str
+        Followers the leader does not reach (Assumption 2 or 3 fails when there are any).
+    """
+
+    file: str
+    certified: bool
+    reasons: tuple[str, ...]
+    checks: tuple[Check, ...]
+    notes: tuple[str, ...]
+    monodromy: Monodromy | None
+    lambda0: float
+    lambda0_mode: str
+    decay_obs: float | None
+    decay_ctl: float | None
+    binding: tuple[str, float] | None
+    alpha_o: float
+    alpha_c: float
+    unreachable: tuple[str, ...] = ()
+
+    @property
+    def exit_code(self) -> int:
+        """0 certified, 1 not certified (SPEC B3)."""
+        return 0 if self.certified else 1
+
+
+def decay_passes(max_re: float, alpha: float) -> bool:
+    """Decay at least α (up to EIG_TOL) and strictly stable even when α = 0."""
+    return max_re <= -alpha + EIG_TOL and max_re < 0
+
+
+@dataclass(frozen=True)
+class _Mode:
+    """What the checks need of one mode: its positive eigenvalues' worst decays."""
+
+    name: str
+    count: int  # positive eigenvalues
+    lambda_min: float | None
+    obs: tuple[float, float] | None  # (max Re, at λ)
+    ctl: tuple[float, float] | None
+    unpinned: tuple[tuple[str, ...], ...]  # node names of components with eigenvalue 0
+
+
+def _worst(decays: np.ndarray, lam: np.ndarray) -> tuple[float, float]:
+    k = int(np.nanargmin(decays))
+    return float(-decays[k]), float(lam[k])
+
+
+def _mode(name: str, lam: np.ndarray, gains: Gains, unpinned) -> _Mode:
+    if lam.size == 0:
+        return _Mode(name, 0, None, None, None, unpinned)
+    return _Mode(name, lam.size, float(lam.min()), _worst(observer_decay(gains.L_s, lam), lam),
+                 _worst(controller_decay(gains.K_s, lam), lam), unpinned)
+
+
+def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachable: tuple[str, ...],
+                 deployed: Deployed, graphs=None) -> GainsCertificate:
+    """Checks, notes and verdict from the per-mode worst decays and the assumption."""
+    g = deployed.gains
+    checks: list[Check] = []
+    for m in modes:
+        for label, worst, alpha in (("observer", m.obs, deployed.alpha_o), ("controller", m.ctl, deployed.alpha_c)):
+            if worst is not None:
+                checks.append(Check(f"{label} decay, mode {m.name}", worst[0], -alpha, decay_passes(worst[0], alpha),
+                                    f"max Re eig over {m.count} eigenvalues λ > 0; worst at λ = {worst[1]:.6g}"))
+    checks.append(assumption)
+    notes = [f"mode {m.name}: eigenvalue 0 on component {{{', '.join(c)}}} (not reached by the leader in this mode)"
+             for m in modes for c in m.unpinned]
+    mono, sched = None, top.schedule
+    if sched is not None:
+        graphs = graphs or topology_graphs(top)
+        if sched.order == "cyclic":
+            mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
+            for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
+                checks.append(Check(f"monodromy rho_{name}", rho, 1.0, rho < 1.0,
+                                    f"one period {mono.period:g} s, rate {rate:.4g} 1/s"))
+        else:
+            b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
+            for name, b in (("obs", b_obs), ("ctl", b_ctl)):
+                checks.append(Check(f"all-orders bound {name}", b, 1.0, b < 1.0,
+                                    f"max ‖product of {mm} transitions‖₂^(1/{mm}) (sufficient, not exact)"))
+            notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
+                         "and `uuvsynth verify` gives statistical evidence")
+    reasons = tuple(f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
+    with_lam = [m for m in modes if m.lambda_min is not None]
+    lambda0, lambda0_mode = min(((m.lambda_min, m.name) for m in with_lam), default=(float("nan"), ""))
+    obs = [m for m in modes if m.obs is not None]
+    weakest = max(obs, key=lambda m: m.obs[0]) if obs else None
+    return GainsCertificate(
+        file=top.source, certified=not reasons, reasons=reasons, checks=tuple(checks), notes=tuple(notes),
+        monodromy=mono, lambda0=float(lambda0), lambda0_mode=lambda0_mode,
+        decay_obs=-max(m.obs[0] for m in obs) if obs else None,
+        decay_ctl=-max(m.ctl[0] for m in modes if m.ctl is not None) if obs else None,
+        binding=(weakest.name, weakest.obs[1]) if weakest else None,
+        alpha_o=deployed.alpha_o, alpha_c=deployed.alpha_c, unreachable=unreachable,
+    )
+
+
+def _assumption(name: str, fixed: bool, lam_min: float, unreachable: tuple[str, ...]) -> Check:
+    what = "H" if fixed else "the sum of H over one cycle"
+    return Check(name, lam_min, 0.0, not unreachable,
+                 f"smallest eigenvalue of {what}" + (f"; unreachable: {', '.join(unreachable)}" if unreachable else ""))
+
+
+def certify_analysis(analysis: Analysis, deployed: Deployed) -> GainsCertificate:
+    """The certificate from the numbers for one analysed topology (any size)."""
+    top = analysis.topology
+    modes = [_mode(m.name, m.positive, deployed.gains, tuple(c.names for c in m.components if not c.pinned))
+             for m in analysis.modes]
+    a = analysis.assumption
+    return _certificate(top, modes, _assumption(a.name, top.schedule is None, a.lambda_min, a.unreachable),
+                        a.unreachable, deployed, analysis.graphs)
+
+
+# --------------------------------------------------------------------------------------------------
+# Many small topologies at once
+# --------------------------------------------------------------------------------------------------
+
+
+def _stack(n: int, parts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Structure matrices, adjacency patterns and pins of several graphs over n followers.
+
+    ``parts`` is a list of lists of modes; each inner list is summed (one mode, or the union of a
+    cycle's modes). Returns ``H`` (B, n, n), ``linked`` (B, n, n) bool and ``b`` (B, n).
+    """
+    B = len(parts)
+    rows, cols, weights, batch = [], [], [], []
+    b = np.zeros((B, n))
+    for k, modes in enumerate(parts):
+        for mode in modes:
+            if mode.edges:
+                i, j, w = np.array(mode.edges).T
+                rows.append(i.astype(np.int64))
+                cols.append(j.astype(np.int64))
+                weights.append(w)
+                batch.append(np.full(i.size, k))
+            for node, weight in mode.pins:
+                b[k, node] += weight
+    H = np.zeros((B, n, n))
+    if rows:
+        i, j, w, k = (np.concatenate(x) for x in (rows, cols, weights, batch))
+        np.add.at(H, (k, i, j), -w)
+        np.add.at(H, (k, j, i), -w)
+    linked = H != 0
+    H[:, np.arange(n), np.arange(n)] = -H.sum(axis=2) + b  # degree + pinning on the diagonal
+    return H, linked, b
+
+
+def _reached(linked: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Component labels and whether each node's component holds a pinned node, each (B, n)."""
+    labels = dense_component_labels(linked)
+    B = labels.shape[0]
+    has_pin = np.zeros(labels.shape, dtype=bool)
+    k, node = np.nonzero(b > 0)
+    has_pin[k, labels[k, node]] = True
+    return labels, has_pin[np.arange(B)[:, None], labels]
+
+
+def _batch(tops: list[Topology], deployed: Deployed) -> list[GainsCertificate]:
+    n = tops[0].n_followers
+    owner = [(t, m) for t, top in enumerate(tops) for m in range(len(top.modes))]
+    H, linked, b = _stack(n, [[tops[t].modes[m]] for t, m in owner])
+    labels, reached = _reached(linked, b)
+    roots = labels == np.arange(n)
+    zeros = np.sum(roots & ~reached, axis=1)  # one structural zero per unpinned component
+    eig = np.linalg.eigvalsh(H)
+    positive = np.arange(n)[None, :] >= zeros[:, None]  # the zeros are the smallest eigenvalues
+    lam = np.where(positive, eig, np.nan)
+    g = deployed.gains
+    d_obs, d_ctl = observer_decay(g.L_s, lam), controller_decay(g.K_s, lam)
+    # Unions over one cycle for Assumption 3, and the fixed topologies' own mode for Assumption 2.
+    cycles = [[top.modes[k] for k in sorted(set(top.schedule.sequence))] if top.schedule else [top.modes[0]]
+              for top in tops]
+    H_u, linked_u, b_u = _stack(n, cycles)
+    _, reached_u = _reached(linked_u, b_u)
+    lam_u = np.linalg.eigvalsh(H_u)[:, 0]
+    per_top: list[list[_Mode]] = [[] for _ in tops]
+    for row, (t, m) in enumerate(owner):
+        top = tops[t]
+        ok = positive[row]
+        unpinned = ()
+        if zeros[row]:
+            comp = [np.flatnonzero(labels[row] == r) for r in np.flatnonzero(roots[row] & ~reached[row])]
+            unpinned = tuple(tuple(top.followers[i] for i in c) for c in comp)
+        if not ok.any():
+            per_top[t].append(_Mode(top.modes[m].name, 0, None, None, None, unpinned))
+            continue
+        lr = lam[row]
+        per_top[t].append(_Mode(top.modes[m].name, int(ok.sum()), float(eig[row, zeros[row]]),
+                                _worst(d_obs[row], lr), _worst(d_ctl[row], lr), unpinned))
+    out = []
+    for t, top in enumerate(tops):
+        name = "Assumption 2" if top.schedule is None else "Assumption 3"
+        unreachable = tuple(top.followers[i] for i in np.flatnonzero(~reached_u[t]))
+        out.append(_certificate(top, per_top[t], _assumption(name, top.schedule is None, float(lam_u[t]), unreachable),
+                                unreachable, deployed))
+    return out
+
+
+def certify_gains(deployed: Deployed, topologies) -> list[GainsCertificate]:
+    """Re-certify given gains against each topology, from the numbers only (NumPy).
+
+    Parameters
+    ----------
+    deployed : Deployed
+        The gains and the decay rates they must achieve.
+    topologies : sequence of Topology
+        Any number; those up to ``DENSE_LIMIT`` followers are processed together, grouped by size.
+
+    Returns
+    -------
+    list of GainsCertificate
+        One per topology, in order.
+    """
+    topologies = list(topologies)
+    out: list[GainsCertificate | None] = [None] * len(topologies)
+    groups: dict[int, list[int]] = {}
+    for k, top in enumerate(topologies):
+        if top.n_followers <= DENSE_LIMIT:
+            groups.setdefault(top.n_followers, []).append(k)
+        else:
+            out[k] = certify_analysis(analyze(top), deployed)
+    for n, idx in groups.items():
+        modes = max(len(topologies[k].modes) for k in idx)
+        chunk = max(1, BATCH_ENTRIES // (n * n * (modes + 1)))
+        for start in range(0, len(idx), chunk):
+            part = idx[start:start + chunk]
+            for k, cert in zip(part, _batch([topologies[k] for k in part], deployed)):
+                out[k] = cert
+    return out

@@ -1,0 +1,167 @@
+"""Report stage, verification: the ``verify`` document (SPEC B4), its text and the NPZ of ``--save``."""
+
+from __future__ import annotations
+
+import io
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .output import fmt as _fmt
+from .output import plain
+from .report import describe_topology
+
+if TYPE_CHECKING:
+    from .config import Topology
+    from .verification import RunMetrics, Verification
+
+
+def _metrics_document(m: RunMetrics, limits) -> dict:
+    doc = {"e_p": m.e_p, "e_v": m.e_v}
+    if m.e_d is not None:
+        doc["e_d"] = m.e_d
+    doc.update(settling_time=m.settling_time, peak_u=m.peak_u, min_distance=m.min_distance,
+               saturation_fraction=m.saturation_fraction)
+    if m.peak_tau is not None:
+        doc.update(peak_tau=list(m.peak_tau), tau_limits=limits)
+    return doc
+
+
+def impairments_document(v: Verification) -> dict:
+    """What was simulated: the sensing, communication and actuator models and their numbers."""
+    s, act = v.settings, v.actuators
+    return {
+        "idealised": s.idealised,
+        "sensing": {"rate": s.sensing.rate, "noise": s.sensing.noise, "angle_noise": s.sensing.angle_noise,
+                    "latency": s.sensing.latency},
+        "comms": {"rate": s.comms.rate, "delay": s.comms.delay, "loss": s.comms.loss},
+        "actuators": {"source": act.source, "limits": act.limits, "time_constant": act.time_constant,
+                      "accel_limit": act.accel_limit, "deso_input": act.deso_input},
+    }
+
+
+def verification_document(v: Verification, gains_source: str, certified: bool) -> dict:
+    """``verify --json`` (SPEC B4), with the impairments that were simulated."""
+    models = {}
+    for r in v.models:
+        entry = {"deso": _metrics_document(r.deso, v.actuators.limits)}
+        if r.baseline is not None:
+            entry["baseline"] = _metrics_document(r.baseline, v.actuators.limits)
+            entry["baseline_ratio"] = r.baseline_ratio
+        models[r.model] = entry
+    th = v.thresholds
+    s = v.settings
+    return plain({
+        "passed": v.passed,
+        "failures": list(v.failures),
+        "thresholds": {"e_p": th.e_p, "e_v": th.e_v, "e_d": th.e_d, "baseline_ratio": th.baseline_ratio,
+                       "saturation_fraction": th.saturation_fraction},
+        "models": models,
+        "evidence": v.evidence,
+        "impairments": impairments_document(v),
+        "gains": {"source": gains_source, "certified": certified},
+        "run": {"duration": s.duration, "dt": s.dt, "seed": s.seed, "uncertainty": s.uncertainty,
+                "disturbance": _disturbance_label(s), "start": {"spread": s.start.spread, "yaw": s.start.yaw},
+                "leader": {"start": list(s.leader.start), "velocity": list(s.leader.velocity)},
+                "integration": integration_document(v.trajectories[0].integration)},
+    })
+
+
+def integration_document(i) -> dict:
+    return {"method": i.plan.method, "dt": i.plan.dt, "step": i.plan.h, "fastest_rate": i.plan.fastest_rate,
+            "h_mu": i.plan.stiffness, "steps": i.steps, "error_estimate": i.error_estimate}
+
+
+def integration_text(i) -> str:
+    p = i.plan
+    how = "RK4 at the grid step" if p.method == "rk4" else "RK4, step from the closed-loop spectrum"
+    return (f"integration: {how}, h = {p.h:g} s (|h μ| = {p.stiffness:.3g}, μ = {p.fastest_rate:.4g} 1/s), "
+            f"{i.steps} steps, local error estimate {i.error_estimate:.2g}")
+
+
+def _disturbance_label(s) -> str:
+    return s.disturbance if isinstance(s.disturbance, str) else "custom"
+
+
+def impairments_text(v: Verification) -> str:
+    """One line: which impairments the runs were flown with."""
+    s, act = v.settings, v.actuators
+    if s.idealised:
+        return "idealised: continuous noise-free sensing, no delay, unlimited thrust"
+    parts = []
+    sn, cm = s.sensing, s.comms
+    if sn.ideal:
+        parts.append("continuous exact sensing")
+    else:
+        rate = "continuous" if sn.rate is None else f"{sn.rate:g} Hz"
+        parts.append(f"sensing {rate}, noise {sn.noise:g} m / {sn.angle_noise:g} rad, latency {sn.latency:g} s")
+    if cm.ideal:
+        parts.append("instant comms")
+    else:
+        rate = "continuous" if cm.rate is None else f"{cm.rate:g} Hz"
+        parts.append(f"comms {rate}, delay {cm.delay:g} s, loss {100 * cm.loss:g} %")
+    if not act.limited:
+        parts.append("unlimited thrust")
+    else:
+        bits = []
+        if act.limits is not None:
+            bits.append("|τ| ≤ [" + ", ".join(_fmt(x, 3) for x in act.limits) + "] N, N m")
+        if act.time_constant is not None:
+            bits.append("lag [" + ", ".join(_fmt(x, 3) for x in act.time_constant) + "] s")
+        if act.accel_limit is not None:
+            bits.append("linear |u| ≤ [" + ", ".join(_fmt(x, 3) for x in act.accel_limit) + "]")
+        parts.append(f"actuators {act.source}: {', '.join(bits)}; DESO integrates the {act.deso_input} input")
+    return "impairments: " + "; ".join(parts)
+
+
+def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool) -> str:
+    th = v.thresholds
+    s = v.settings
+    lines = [
+        describe_topology(topology),
+        f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
+        f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
+        f"{_disturbance_label(s)}, uncertainty ×{s.uncertainty:g}",
+        f"  {impairments_text(v)}",
+        f"  {integration_text(v.trajectories[0].integration)}",
+        f"  evidence: {v.evidence}",
+        f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>9s}{'settle (s)':>12s}{'peak |u|':>10s}"
+        f"{'min dist (m)':>14s}{'saturated':>11s}",
+        f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>9s}"
+        + ("" if th.saturation_fraction is None else f"{'':36s}{'≤ ' + _fmt(100 * th.saturation_fraction, 3) + ' %':>11s}"),
+    ]
+    for r in v.models:
+        for law, m in (("DESO (57)", r.deso), ("baseline (101)", r.baseline)):
+            if m is None:
+                continue
+            lines.append(f"  {r.model + ' ' + law:26s}{_fmt(m.e_p):>10s}{_fmt(m.e_v):>11s}{_fmt(m.e_d):>9s}"
+                         f"{_fmt(m.settling_time):>12s}{_fmt(m.peak_u):>10s}{_fmt(m.min_distance):>14s}"
+                         f"{_fmt(100 * m.saturation_fraction, 3) + ' %':>11s}")
+        if r.baseline_ratio is not None:
+            lines.append(f"  {r.model + ' baseline ratio':26s}{_fmt(r.baseline_ratio, 3):>10s}  (≥ {th.baseline_ratio:g})")
+        if r.deso.peak_tau is not None:
+            limits = v.actuators.limits
+            against = "" if limits is None else "  against ±[" + ", ".join(_fmt(x, 3) for x in limits) + "]"
+            lines.append(f"  {r.model + ' peak |τ|':26s}" + ", ".join(_fmt(x) for x in r.deso.peak_tau)
+                         + f"  (N, N, N, N m, N m){against}")
+    lines += [f"  failed: {f}" for f in v.failures]
+    lines.append("PASSED" if v.passed else "FAILED")
+    return "\n".join(lines)
+
+
+def trajectories_npz(v: Verification, topology: Topology) -> bytes:
+    """``verify --save``: every recorded array, keyed ``{model}_{law}_{name}``, plus names."""
+    arrays: dict[str, np.ndarray] = {
+        "followers": np.array(topology.followers),
+        "mode_names": np.array([m.name for m in topology.modes]),
+    }
+    for tr in v.trajectories:
+        key = f"{tr.model}_{tr.law}"
+        for name in ("t", "mode", "p", "v", "d", "u", "x_hat", "nu", "tau", "tau_applied", "p0", "v0", "offsets"):
+            value = getattr(tr, name)
+            if value is not None:
+                arrays[f"{key}_{name}"] = value
+        arrays[f"{key}_saturated"] = tr.series.saturated
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
