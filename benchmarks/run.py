@@ -105,6 +105,96 @@ def step_cost_1000(args) -> Result:
 
 
 # --------------------------------------------------------------------------------------------------
+# Issue 7: deployed gains are re-certified fast
+# --------------------------------------------------------------------------------------------------
+
+
+def random_connected(n: int, count: int, seed: int):
+    """``count`` random connected topologies of ``n`` followers: a random spanning tree plus extra
+    links, one to three pinned followers."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        order = rng.permutation(n)
+        edges = {tuple(sorted((int(order[i]), int(order[rng.integers(i)])))) for i in range(1, n)}
+        extra = rng.integers(0, n, size=(n, 2))
+        edges |= {tuple(sorted(map(int, e))) for e in extra if e[0] != e[1]}
+        pins = sorted(set(rng.integers(0, n, size=rng.integers(1, 4)).tolist()))
+        doc = {"followers": n, "edges": [[i + 1, j + 1] for i, j in sorted(edges)], "leader": [p + 1 for p in pins]}
+        out.append(parse_topology(doc, f"random{k}.yaml"))
+    return out
+
+
+@target
+def certify_gains_throughput(args) -> Result:
+    from uuvsynth.recertify import Deployed, certify_gains
+
+    count = 2000 if args.quick else 10_000
+    tops = random_connected(20, count, seed=1)
+    d = uuvsynth.design(uuvsynth.load_topology(ROOT / "configs" / "paper_fixed.yaml"))
+    dep = Deployed(d.synthesis.gains, 2.0, 0.5)
+    certify_gains(dep, tops[:100])  # warm-up
+    seconds = best_of(lambda: certify_gains(dep, tops), repeat=2)
+    rate = count / seconds
+    return Result("certify_gains_throughput", f"certify_gains on {count} random connected 20-follower topologies",
+                  "absolute", rate, "topologies/s", "≥ 1e4 /s", rate >= 1e4, f"{seconds:.2f} s")
+
+
+def _command_seconds(argv: list[str], repeat: int = 7) -> float:
+    """Median wall time of a command. Bytecode caching is allowed, as for any installed package
+    (pip byte-compiles numpy and scipy at install; PYTHONDONTWRITEBYTECODE would make uuvsynth alone
+    recompile its modules on every run), and a first run writes the caches."""
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+    def once():
+        subprocess.run(argv, check=False, capture_output=True, env=env)
+
+    once()
+    return statistics.median([best_of(once, 1) for _ in range(repeat)])
+
+
+@target
+def certify_gains_cli(args) -> Result:
+    import tempfile
+
+    configs = sorted(str(p) for p in (ROOT / "configs").glob("*.yaml"))
+    with tempfile.TemporaryDirectory() as tmp:
+        gains = Path(tmp) / "paper.gains.yaml"
+        uuvsynth_cli = [sys.executable, "-m", "uuvsynth"]
+        import subprocess
+
+        subprocess.run(uuvsynth_cli + ["design", str(ROOT / "configs" / "paper_switching.yaml"), "-o", str(gains)],
+                       check=True, capture_output=True)
+        ours = _command_seconds(uuvsynth_cli + ["certify", "--gains", str(gains)] + configs)
+    floor = _command_seconds([sys.executable, "-c", "import numpy, scipy"])
+    ratio = ours / floor
+    return Result("certify_gains_cli", f"`uuvsynth certify --gains` on the {len(configs)} shipped configs ({ours * 1e3:.0f} ms)",
+                  f"`python -c \"import numpy, scipy\"` ({floor * 1e3:.0f} ms)", ratio, "×", "≤ 1.5×", ratio <= 1.5)
+
+
+@target
+def whatif_200(args) -> Result:
+    from scipy.spatial import cKDTree
+
+    from uuvsynth.recertify import Deployed
+    from uuvsynth.whatif import what_if
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 1, (200, 3))
+    pairs = cKDTree(pts).query_pairs(0.225, output_type="ndarray")
+    doc = {"followers": 200, "edges": [[int(i) + 1, int(j) + 1] for i, j in pairs], "leader": list(range(1, 201, 20))}
+    top = parse_topology(doc, "rgg200.yaml")
+    d = uuvsynth.design(top, uuvsynth.override_design(top.design, observer_decay=1.0, controller_decay=0.25))
+    dep = Deployed(d.synthesis.gains, 0.5, 0.1)
+    seconds = best_of(lambda: what_if(top, dep), repeat=2)
+    return Result("whatif_200", f"whatif, every single failure of a 200-follower random geometric graph "
+                  f"({len(pairs)} links)", "absolute", seconds, "s", "≤ 2 s", seconds <= 2.0)
+
+
+# --------------------------------------------------------------------------------------------------
 # Runner
 # --------------------------------------------------------------------------------------------------
 

@@ -167,7 +167,7 @@ def test_dwell_map_needs_a_switching_set():
     assert r.exit_code == 2 and "needs a switching set" in r.stderr
 
 
-@pytest.mark.parametrize("command", ["design", "certify", "analyze", "verify"])
+@pytest.mark.parametrize("command", ["design", "certify", "analyze", "verify", "whatif"])
 def test_help_shows_an_example(command):
     r = run(command, "--help")
     assert r.exit_code == 0 and "Examples:" in r.stdout and f"uuvsynth {command} configs/" in r.stdout

@@ -182,7 +182,7 @@ def _certify_deployed(batch, gains_path: str, topologies, as_json: bool) -> None
     """``certify --gains``: every topology re-certified from the gains' numbers, in one batch."""
     from . import report
     from .recertify import certify_gains
-    from .spectra import assumption_message
+    from .topology import assumption_message
 
     start = time.perf_counter()
     loaded = report.read_gains(gains_path)

@@ -10,7 +10,6 @@ the leader) belong to the graph stages and are checked by :func:`uuvsynth.spectr
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -227,6 +226,8 @@ def _schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
     sequence = []
     for k, item in enumerate(r.sequence(seq_node, "schedule.sequence", nonempty=True)):
         if str(item) not in names:
+            import difflib
+
             hint = difflib.get_close_matches(str(item), names, n=1)
             did = f"; did you mean '{hint[0]}'?" if hint else ""
             raise r.fail(f"schedule.sequence[{k}]", f"unknown mode {item!r} (modes are {', '.join(names)}){did}")

@@ -7,11 +7,8 @@ would get (the process umask), not those of a temporary file.
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import platform
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +38,7 @@ def plain(obj: Any) -> Any:
 def versions() -> dict[str, str]:
     """Versions of uuvsynth, Python and the numerical stack, recorded in every output."""
     import importlib.metadata  # only outputs that record versions pay for it
+    import platform
 
     out = {"python": platform.python_version()}
     for pkg in ("uuvsynth", "numpy", "scipy", "cvxpy", "clarabel"):
@@ -54,6 +52,8 @@ def versions() -> dict[str, str]:
 def dumps(doc: Any, path: str | Path | None = None) -> str:
     """JSON when ``path`` ends in ``.json`` (or is None), else YAML."""
     if path is None or str(path).endswith(".json"):
+        import json
+
         return json.dumps(plain(doc), indent=2, allow_nan=False) + "\n"
     return yaml.safe_dump(plain(doc), sort_keys=False, default_flow_style=None, width=120, allow_unicode=True)
 
@@ -73,6 +73,8 @@ def write_atomic(path: str | Path, text: str | bytes) -> None:
         except OSError as exc:
             raise ConfigError(f"{path}: cannot write here ({exc.strerror})") from None
         return
+    import tempfile
+
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
     except OSError as exc:

@@ -20,14 +20,17 @@ spectra, components and decays are a handful of array operations for all of them
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .channel import Gains, controller_decay, observer_decay
 from .config import Topology
 from .periodic import Monodromy, all_orders_bound, schedule_monodromy
-from .spectra import Analysis, analyze
 from .topology import DENSE_LIMIT, dense_component_labels, topology_graphs
+
+if TYPE_CHECKING:
+    from .spectra import Analysis
 
 EIG_TOL = 1e-8  # (1/s) slack on the decay-rate checks: rounding of the roots of well-scaled blocks
 BATCH_ENTRIES = 4_000_000  # matrix entries stacked at once (32 MB): larger batches are cut in chunks
@@ -174,16 +177,20 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
             notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
                          "and `uuvsynth verify` gives statistical evidence")
     reasons = tuple(f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
-    with_lam = [m for m in modes if m.lambda_min is not None]
-    lambda0, lambda0_mode = min(((m.lambda_min, m.name) for m in with_lam), default=(float("nan"), ""))
-    obs = [m for m in modes if m.obs is not None]
-    weakest = max(obs, key=lambda m: m.obs[0]) if obs else None
+    lambda0, lambda0_mode, weakest, ctl = float("nan"), "", None, None
+    for m in modes:  # the least λ and the least decays over the modes, in one pass
+        if m.lambda_min is None:
+            continue
+        if not m.lambda_min >= lambda0:  # also true while lambda0 is NaN
+            lambda0, lambda0_mode = m.lambda_min, m.name
+        if weakest is None or m.obs[0] > weakest.obs[0]:
+            weakest = m
+        ctl = m.ctl[0] if ctl is None else max(ctl, m.ctl[0])
     return GainsCertificate(
         file=top.source, certified=not reasons, reasons=reasons, checks=tuple(checks), notes=tuple(notes),
         monodromy=mono, lambda0=float(lambda0), lambda0_mode=lambda0_mode,
-        decay_obs=-max(m.obs[0] for m in obs) if obs else None,
-        decay_ctl=-max(m.ctl[0] for m in modes if m.ctl is not None) if obs else None,
-        binding=(weakest.name, weakest.obs[1]) if weakest else None,
+        decay_obs=None if weakest is None else -weakest.obs[0], decay_ctl=None if ctl is None else -ctl,
+        binding=None if weakest is None else (weakest.name, weakest.obs[1]),
         alpha_o=deployed.alpha_o, alpha_c=deployed.alpha_c, unreachable=unreachable,
     )
 
@@ -216,23 +223,20 @@ def _stack(n: int, parts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     cycle's modes). Returns ``H`` (B, n, n), ``linked`` (B, n, n) bool and ``b`` (B, n).
     """
     B = len(parts)
-    rows, cols, weights, batch = [], [], [], []
-    b = np.zeros((B, n))
-    for k, modes in enumerate(parts):
-        for mode in modes:
-            if mode.edges:
-                i, j, w = np.array(mode.edges).T
-                rows.append(i.astype(np.int64))
-                cols.append(j.astype(np.int64))
-                weights.append(w)
-                batch.append(np.full(i.size, k))
-            for node, weight in mode.pins:
-                b[k, node] += weight
+    counts = [sum(len(mode.edges) for mode in modes) for modes in parts]
+    edges = [e for modes in parts for mode in modes for e in mode.edges]  # one conversion for all
+    pins = [(k, node, w) for k, modes in enumerate(parts) for mode in modes for node, w in mode.pins]
     H = np.zeros((B, n, n))
-    if rows:
-        i, j, w, k = (np.concatenate(x) for x in (rows, cols, weights, batch))
-        np.add.at(H, (k, i, j), -w)
-        np.add.at(H, (k, j, i), -w)
+    if edges:
+        k = np.repeat(np.arange(B), counts)
+        ijw = np.array(edges, dtype=float)
+        i, j = ijw[:, 0].astype(np.int64), ijw[:, 1].astype(np.int64)
+        np.add.at(H, (k, i, j), -ijw[:, 2])
+        np.add.at(H, (k, j, i), -ijw[:, 2])
+    b = np.zeros((B, n))
+    if pins:
+        kp = np.array(pins, dtype=float)
+        np.add.at(b, (kp[:, 0].astype(np.int64), kp[:, 1].astype(np.int64)), kp[:, 2])
     linked = H != 0
     H[:, np.arange(n), np.arange(n)] = -H.sum(axis=2) + b  # degree + pinning on the diagonal
     return H, linked, b
@@ -248,6 +252,13 @@ def _reached(linked: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return labels, has_pin[np.arange(B)[:, None], labels]
 
 
+def _row_worst(decays: np.ndarray, lam: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Per row: (max Re = −least decay, λ where it is least), shape (B, 2); NaN entries are skipped."""
+    filled = np.where(np.isnan(decays), np.inf, decays)
+    k = np.argmin(filled, axis=1)
+    return np.stack([-filled[rows, k], lam[rows, k]], axis=1)
+
+
 def _batch(tops: list[Topology], deployed: Deployed) -> list[GainsCertificate]:
     n = tops[0].n_followers
     owner = [(t, m) for t, top in enumerate(tops) for m in range(len(top.modes))]
@@ -259,27 +270,33 @@ def _batch(tops: list[Topology], deployed: Deployed) -> list[GainsCertificate]:
     positive = np.arange(n)[None, :] >= zeros[:, None]  # the zeros are the smallest eigenvalues
     lam = np.where(positive, eig, np.nan)
     g = deployed.gains
-    d_obs, d_ctl = observer_decay(g.L_s, lam), controller_decay(g.K_s, lam)
-    # Unions over one cycle for Assumption 3, and the fixed topologies' own mode for Assumption 2.
-    cycles = [[top.modes[k] for k in sorted(set(top.schedule.sequence))] if top.schedule else [top.modes[0]]
-              for top in tops]
-    H_u, linked_u, b_u = _stack(n, cycles)
-    _, reached_u = _reached(linked_u, b_u)
-    lam_u = np.linalg.eigvalsh(H_u)[:, 0]
+    rows = np.arange(len(owner))
+    worst_obs = _row_worst(observer_decay(g.L_s, lam), lam, rows)
+    worst_ctl = _row_worst(controller_decay(g.K_s, lam), lam, rows)
+    lam_min = eig[rows, np.minimum(zeros, n - 1)]
+    # Assumption 2 is about the one mode; Assumption 3 about the union over one cycle.
+    first_row = np.cumsum([0] + [len(top.modes) for top in tops])[:-1]
+    switching = [t for t, top in enumerate(tops) if top.schedule is not None]
+    reached_u = reached[first_row].copy()
+    lam_u = np.where(zeros[first_row] > 0, 0.0, eig[first_row, 0])
+    if switching:
+        cycles = [[tops[t].modes[k] for k in sorted(set(tops[t].schedule.sequence))] for t in switching]
+        H_u, linked_u, b_u = _stack(n, cycles)
+        reached_u[switching] = _reached(linked_u, b_u)[1]
+        lam_u[switching] = np.linalg.eigvalsh(H_u)[:, 0]
     per_top: list[list[_Mode]] = [[] for _ in tops]
     for row, (t, m) in enumerate(owner):
         top = tops[t]
-        ok = positive[row]
         unpinned = ()
         if zeros[row]:
             comp = [np.flatnonzero(labels[row] == r) for r in np.flatnonzero(roots[row] & ~reached[row])]
             unpinned = tuple(tuple(top.followers[i] for i in c) for c in comp)
-        if not ok.any():
+        count = n - int(zeros[row])
+        if count == 0:
             per_top[t].append(_Mode(top.modes[m].name, 0, None, None, None, unpinned))
             continue
-        lr = lam[row]
-        per_top[t].append(_Mode(top.modes[m].name, int(ok.sum()), float(eig[row, zeros[row]]),
-                                _worst(d_obs[row], lr), _worst(d_ctl[row], lr), unpinned))
+        per_top[t].append(_Mode(top.modes[m].name, count, float(lam_min[row]), tuple(worst_obs[row].tolist()),
+                                tuple(worst_ctl[row].tolist()), unpinned))
     out = []
     for t, top in enumerate(tops):
         name = "Assumption 2" if top.schedule is None else "Assumption 3"
@@ -311,6 +328,8 @@ def certify_gains(deployed: Deployed, topologies) -> list[GainsCertificate]:
         if top.n_followers <= DENSE_LIMIT:
             groups.setdefault(top.n_followers, []).append(k)
         else:
+            from .spectra import analyze  # large fleets only: the batch needs no per-component spectra
+
             out[k] = certify_analysis(analyze(top), deployed)
     for n, idx in groups.items():
         modes = max(len(topologies[k].modes) for k in idx)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import Topology
 from .errors import TopologyError
-from .topology import Graph, topology_graphs, union_graph
+from .topology import Graph, assumption_message, topology_graphs, union_graph
 
 
 @dataclass(frozen=True)
@@ -193,15 +193,3 @@ def check_assumptions(analysis: Analysis) -> None:
     a = analysis.assumption
     if not a.holds:
         raise TopologyError(assumption_message(analysis.topology, a.unreachable))
-
-
-def assumption_message(top: Topology, unreachable) -> str:
-    """The one-line reason of a failed Assumption 2 or 3: file, YAML path, followers, what to do."""
-    who = ", ".join(unreachable)
-    if top.schedule is None:
-        mode = top.modes[0].name
-        path = "leader" if mode == "fixed" else f"modes.{mode}.leader"
-        return (f"{top.source}: {path}: followers {who} are not reachable from the leader "
-                "(Assumption 2: H must be positive definite); pin one of them or add an edge to a pinned follower")
-    return (f"{top.source}: schedule.sequence: over one cycle the leader never reaches followers {who} "
-            "(Assumption 3: the union graph must connect every follower to the leader); add a mode that does")

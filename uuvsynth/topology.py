@@ -192,3 +192,15 @@ def union_graph(graphs: tuple[Graph, ...] | list[Graph], name: str = "union") ->
     """Union of several modes (Definition 3): its H is the sum of theirs (Assumption 3)."""
     return build_graph(name, graphs[0].n, np.concatenate([g.i for g in graphs]), np.concatenate([g.j for g in graphs]),
                        np.concatenate([g.w for g in graphs]), sum(g.b for g in graphs))
+
+
+def assumption_message(top: Topology, unreachable) -> str:
+    """The one-line reason of a failed Assumption 2 or 3: file, YAML path, followers, what to do."""
+    who = ", ".join(unreachable)
+    if top.schedule is None:
+        mode = top.modes[0].name
+        path = "leader" if mode == "fixed" else f"modes.{mode}.leader"
+        return (f"{top.source}: {path}: followers {who} are not reachable from the leader "
+                "(Assumption 2: H must be positive definite); pin one of them or add an edge to a pinned follower")
+    return (f"{top.source}: schedule.sequence: over one cycle the leader never reaches followers {who} "
+            "(Assumption 3: the union graph must connect every follower to the leader); add a mode that does")
