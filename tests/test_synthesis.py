@@ -147,3 +147,37 @@ def test_solver_exception_becomes_solver_error(monkeypatch):
     monkeypatch.setattr(cp.Problem, "solve", broken)
     with pytest.raises(SolverError, match="solver CLARABEL failed"):
         synthesize(LAMBDA_BAR, DesignSettings())
+
+
+WIDE = list(itertools.product([1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 1.0, 10.0, 1e2], [0.0, 0.5, 2.0, 4.0], [0.1, 1.0, 10.0]))
+
+
+@pytest.mark.parametrize("lam,alpha,gamma", WIDE)
+def test_lmi_equals_are_over_six_decades_of_lambda0(lam, alpha, gamma):
+    """The reference is scipy's ARE at (1, γλ₀), scaled by 1/λ₀ — the same equation, exactly; solved
+    as is at R = 1/(2λ₀) = 5·10⁵ scipy's own residual reaches 1e-5, so the normalised form is the
+    sharper reference (its residual is checked too)."""
+    syn = synthesize(lam, DesignSettings(observer_decay=alpha, controller_decay=alpha / 2, gamma=gamma))
+    half = np.array([[0.5]])
+    P_o = sla.solve_continuous_are((A_s + alpha * np.eye(3)).T, C_s.T, gamma * lam * np.eye(3), half) / lam
+    Q = sla.solve_continuous_are(A_0s + alpha / 2 * np.eye(2), B_0s, gamma * lam * np.eye(2), half) / lam
+    Aa = A_s + alpha * np.eye(3)
+    residual = Aa @ P_o + P_o @ Aa.T - 2 * lam * P_o @ C_s.T @ C_s @ P_o + gamma * np.eye(3)
+    assert np.abs(residual).max() <= 1e-8 * np.abs(Aa @ P_o).max()
+    assert rel(syn.L_s, (P_o @ C_s.T).ravel()) < 1e-5
+    assert rel(syn.K_s, (-B_0s.T @ Q).ravel()) < 1e-5
+
+
+def test_a_ring_of_100_pinned_once_designs_and_certifies():
+    """λ0 ≈ 9.1e-4: before the normalisation the observer LMI came back inaccurate and was rejected."""
+    from uuvsynth.certificate import design
+    from uuvsynth.config import parse_topology
+
+    n = 100
+    top = parse_topology({"followers": n, "edges": [[i, i % n + 1] for i in range(1, n + 1)], "leader": [1]}, "r.yaml")
+    d = design(top)
+    H = 2 * np.eye(n) - np.roll(np.eye(n), 1, axis=1) - np.roll(np.eye(n), -1, axis=1)
+    H[0, 0] += 1  # the pin
+    assert d.analysis.lambda0 == pytest.approx(np.linalg.eigvalsh(H)[0], rel=1e-9)
+    assert d.certificate.certified, d.certificate.reasons
+    assert d.synthesis.observer.status == "optimal"

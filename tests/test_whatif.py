@@ -205,13 +205,22 @@ def test_analyze_suggest_cli():
     assert "λ0 with every suggestion: 0.0725298 →" in r.stdout
 
 
-def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest():
-    n = 400  # λ0 ≈ 6e-5: the LMI is infeasible or inaccurate for the default decay rates
-    doc = {"followers": n, "edges": [[i, i + 1] for i in range(1, n)], "leader": [1], "design": {"observer_decay": 8}}
-    path_top = parse_topology(doc, "longline.yaml")
-    with pytest.raises(Exception) as exc:
-        design(path_top)
+def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkeypatch):
+    """Since the λ₀ normalisation a long line designs fine, so the solver's failure is simulated: what
+    is checked is that the error names where λ0 comes from."""
+    import uuvsynth.certificate as certificate
+    from uuvsynth.errors import InfeasibleError
+
+    def infeasible(*args, **kwargs):
+        raise InfeasibleError("observer LMI (57): infeasible")
+
+    monkeypatch.setattr(certificate, "synthesize", infeasible)
+    n = 40
+    doc = {"followers": n, "edges": [[i, i + 1] for i in range(1, n)], "leader": [1]}
+    with pytest.raises(InfeasibleError) as exc:
+        design(parse_topology(doc, "longline.yaml"))
     msg = str(exc.value)
+    assert msg.startswith("longline.yaml: observer LMI (57): infeasible; ")
     assert "the binding eigenvalue is λ0 = " in msg and "of mode fixed, component {1, 2, 3" in msg
     assert "`uuvsynth analyze longline.yaml --suggest 3`" in msg
 

@@ -73,7 +73,8 @@ class Design:
 
 def _lmi_checks(r: LmiResult) -> list[Check]:
     label = f"{r.name} LMI {r.equation}"
-    F = lmi_matrix(r.Y, r.A, r.S, r.lambda0, r.alpha, r.gamma, r.scaling, r.block_scale)
+    # The normalised, balanced LMI the solver saw: F(Y/λ₀; 1, γλ₀) (synthesis module docstring).
+    F = lmi_matrix(r.Y / r.lambda0, r.A, r.S, 1.0, r.alpha, r.gamma * r.lambda0, r.scaling, r.block_scale)
     worst = float(np.linalg.eigvalsh((F + F.T) / 2)[-1])
     pd = float(np.linalg.eigvalsh(r.Y)[0])
     sym = "P" if r.name == "observer" else "X"

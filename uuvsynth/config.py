@@ -15,9 +15,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from .errors import ConfigError
+from .generate import generate, read_edges_file
 from .resources import check_design
 from .scenario import VerifySettings, parse_verify
 from .yamlio import N_DOF, Reader, join, kind, read_yaml
@@ -130,6 +132,8 @@ class Topology:
         File name used in messages.
     sha256 : str
         Hash of the file's bytes (or of the canonical YAML of a mapping parsed directly).
+    generator : dict or None
+        How the graph was generated (``generate:``) or read (``edges_file:``), for the gains file.
     """
 
     name: str
@@ -141,6 +145,7 @@ class Topology:
     verify: VerifySettings
     source: str
     sha256: str
+    generator: dict | None = None
 
     @property
     def n_followers(self) -> int:
@@ -264,7 +269,57 @@ def _design(r: Reader, node: Any) -> DesignSettings:
     )
 
 
-_TOP_KEYS = ("schema", "name", "followers", "edges", "leader", "modes", "schedule", "formation", "design", "verify")
+_TOP_KEYS = ("schema", "name", "followers", "edges", "edges_file", "generate", "leader", "modes", "schedule", "formation",
+             "design", "verify")
+
+
+def _mode_from_arrays(r: Reader, path: str, name: str, i, j, w, pins, followers: tuple[str, ...]) -> Mode:
+    """A mode from edge arrays (generated or read from a CSV): a link listed twice must keep its weight."""
+    i, j, w = (np.asarray(x) for x in (i, j, w))
+    order = np.lexsort((j, i))
+    i, j, w = i[order], j[order], w[order]
+    same = (np.diff(i) == 0) & (np.diff(j) == 0)
+    if np.any(same & (np.diff(w) != 0)):
+        k = int(np.flatnonzero(same & (np.diff(w) != 0))[0])
+        raise r.fail(path, f"link {followers[i[k]]}–{followers[j[k]]} is listed twice with weights {w[k]:g} and "
+                           f"{w[k + 1]:g}; keep one")
+    keep = np.r_[True, ~same]
+    edges = tuple(zip(i[keep].tolist(), j[keep].tolist(), w[keep].tolist()))
+    return Mode(name, edges, tuple(pins))
+
+
+def _graph(r: Reader, top: dict, followers: tuple[str, ...], index: dict[str, int], verify: VerifySettings):
+    """The modes (and a generated schedule and the generator's record) from edges, modes,
+    edges_file or generate."""
+    given = [k for k in ("modes", "edges", "edges_file", "generate") if k in top]
+    if len(given) > 1:
+        raise r.fail(given[1], f"give one graph: '{given[0]}' and '{given[1]}' exclude each other")
+    if "generate" in top:
+        for key in ("leader", "schedule"):
+            if key in top:
+                raise r.fail(key, f"with 'generate', the {'pins' if key == 'leader' else 'modes'} are generated: "
+                                  f"use generate.{'pins' if key == 'leader' else 'modes'}")
+        g = generate(r, top["generate"], len(followers), index, verify.leader.start)
+        pins = [(int(p), 1.0) for p in g.pins]
+        modes = tuple(_mode_from_arrays(r, "generate", name, i, j, w, pins, followers) for name, i, j, w in g.modes)
+        return modes, g.schedule, g.record
+    if "modes" in top:
+        for key in ("edges", "leader"):
+            if key in top:
+                raise r.fail(key, f"'{key}' at top level is the fixed shorthand; with 'modes' put it inside a mode")
+        mode_nodes = top["modes"]
+        if not isinstance(mode_nodes, dict) or not mode_nodes:
+            raise r.fail("modes", "expected a non-empty mapping of mode name to {edges, leader}")
+        return tuple(_mode(r, node, f"modes.{name}", str(name), followers, index)
+                     for name, node in mode_nodes.items()), None, None
+    if "edges_file" in top:
+        i, j, w = read_edges_file(r, top["edges_file"], r.source, index)
+        pins = _mode(r, {"leader": top.get("leader", [])}, "", "fixed", followers, index).pins
+        return (_mode_from_arrays(r, "edges_file", "fixed", i, j, w, pins, followers),), None, {"edges_file": top["edges_file"]}
+    if "edges" in top or "leader" in top:
+        return (_mode(r, {k: top[k] for k in ("edges", "leader") if k in top}, "", "fixed", followers, index),), None, None
+    raise r.fail("", "no graph: give 'edges' and 'leader' (fixed topology), 'modes' (switching set), "
+                     "'edges_file' or 'generate'")
 
 
 def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = None) -> Topology:
@@ -291,25 +346,14 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     followers = _followers(r, top["followers"])
     index = {name: k for k, name in enumerate(followers)}
 
-    if "modes" in top:
-        for key in ("edges", "leader"):
-            if key in top:
-                raise r.fail(key, f"'{key}' at top level is the fixed shorthand; with 'modes' put it inside a mode")
-        mode_nodes = top["modes"]
-        if not isinstance(mode_nodes, dict) or not mode_nodes:
-            raise r.fail("modes", "expected a non-empty mapping of mode name to {edges, leader}")
-        modes = tuple(_mode(r, node, f"modes.{name}", str(name), followers, index) for name, node in mode_nodes.items())
-    elif "edges" in top or "leader" in top:
-        modes = (_mode(r, {k: top[k] for k in ("edges", "leader") if k in top}, "", "fixed", followers, index),)
-    else:
-        raise r.fail("", "no graph: give 'edges' and 'leader' (fixed topology) or 'modes' (switching set)")
-
+    verify = parse_verify(r, top.get("verify", {}), index)
+    modes, generated_schedule, generator = _graph(r, top, followers, index, verify)
     check_design(f"{source}: followers", len(followers), [len(m.edges) for m in modes])
     schedule = None
     if len(modes) > 1:
-        if "schedule" not in top:
+        if "schedule" not in top and generated_schedule is None:
             raise r.fail("schedule", f"a switching set of {len(modes)} modes needs a schedule (sequence, dwell)")
-        schedule = _schedule(r, top["schedule"], modes)
+        schedule = _schedule(r, top.get("schedule", generated_schedule), modes)
     elif "schedule" in top:
         raise r.fail("schedule", "a schedule needs at least two modes; remove it for a fixed topology")
 
@@ -333,9 +377,10 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
         schedule=schedule,
         formation=tuple(tuple(row) for row in formation),
         design=_design(r, top.get("design", {})),
-        verify=parse_verify(r, top.get("verify", {}), index),
+        verify=verify,
         source=source,
         sha256=sha256,
+        generator=generator,
     )
 
 

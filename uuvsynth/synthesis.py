@@ -3,18 +3,25 @@
 Both inequalities have the same shape in a variable ``Y`` (``P = P_o⁻¹`` for the observer, ``X = Q⁻¹``
 for the controller) after a congruence and a Schur complement::
 
-    F(Y) = [[ Y A + Aᵀ Y − 2λ₀ S + 2α Y ,  Y     ],
-            [ Y                          , −I/γ  ]]  ≼ −ε I,     Y ≽ ε I
+    F(Y; λ₀, γ) = [[ Y A + Aᵀ Y − 2λ₀ S + 2α Y ,  Y     ],
+                   [ Y                          , −I/γ  ]]  ≼ −ε I,     Y ≽ ε I
 
 with ``(A, S) = (A_s, C_sᵀC_s)`` (observer) and ``(A_0sᵀ, B_0s B_0sᵀ)`` (controller).
 
-Conditioning. With the default decay rates the entries of ``Y`` span four decades, so an absolute
-margin ε would bias the gains far more than the solver tolerance does. The LMI is therefore posed
-in balanced coordinates, ``T F(Y) T`` with ``T = blockdiag(D, c I)``: a first solve with ``D``
-guessed from the decay rate, a second with ``D = diag(Y)^-½`` and ``c`` from that solution. A congruence keeps the solution set and the
-log-det maximiser; the margin ε and the certificate's residual check refer to the balanced LMI,
-and ``D`` is recorded. ``D`` is 1 where ``S`` is nonzero, so ``S`` stays constant and λ₀ enters as
-a plain cvxpy Parameter (DPP): re-solving for another topology reuses the compiled problem.
+λ₀-normalised. The Riccati inequality at ``(λ₀, γ)`` is the one at ``(1, γλ₀)`` after
+``P_o = P̃/λ₀`` (likewise ``Q``): ``F(λ₀ Ỹ; λ₀, γ) = T F(Ỹ; 1, γλ₀) T`` with
+``T = blockdiag(√λ₀ I, I/√λ₀)``, a congruence. So the solver always sees λ₀ = 1 and the scale of
+``Ỹ`` does not depend on λ₀ — a ring of 100 followers pinned once (λ₀ ≈ 9·10⁻⁴) or λ₀ = 10⁻⁶ is as
+well conditioned as the paper's set — and ``Y = λ₀ Ỹ``.
+
+Conditioning across the states. With the default decay rates the entries of ``Ỹ`` span four
+decades, so an absolute margin ε would bias the gains far more than the solver tolerance does. The
+LMI is therefore also posed in balanced coordinates, ``T F T`` with ``T = blockdiag(D, c I)``: a
+first solve with ``D`` guessed from the decay rate, a second with ``D = diag(Ỹ)^-½`` and ``c`` from
+that solution. Congruences keep the solution set and the log-det maximiser; the margin ε and the
+certificate's residual check refer to the balanced, normalised LMI, and ``D`` is recorded. ``D`` is
+1 where ``S`` is nonzero, so ``S`` stays constant and the normalised γ enters as a plain cvxpy
+Parameter (DPP): re-solving for another topology reuses the compiled problem.
 """
 
 from __future__ import annotations
@@ -44,15 +51,16 @@ class LmiResult:
     equation : str
         The paper's equation numbers.
     Y : ndarray, shape (n, n)
-        ``P`` (observer, n = 3 or 15) or ``X`` (controller, n = 2 or 10), original coordinates.
+        ``P`` (observer, n = 3 or 15) or ``X`` (controller, n = 2 or 10), original coordinates;
+        the solver's variable is the normalised ``Ỹ = Y / λ₀``.
     scaling : ndarray, shape (n,)
-        Diagonal ``D`` of the balancing congruence ``T = blockdiag(diag(D), c I)``.
+        Diagonal ``D`` of the balancing congruence ``T = blockdiag(diag(D), c I)`` of the normalised LMI.
     block_scale : float
         ``c`` of that congruence.
     A, S : ndarray, shape (n, n)
         The data of ``F(Y)``.
     lambda0, alpha, gamma, margin : float
-        λ₀, decay rate (1/s), γ and strictness margin ε the LMI was posed with.
+        λ₀, decay rate (1/s), γ and strictness margin ε asked for; the solver saw ``(1, γλ₀)``.
     status : str
         cvxpy status (``optimal`` or ``optimal_inaccurate``; others raise).
     iterations : int
@@ -182,12 +190,12 @@ def _solver_options(settings: DesignSettings) -> dict:
 
 
 def _solve_once(lmi: _LmiProblem, what: str, A: np.ndarray, D: np.ndarray, c: float, lambda0: float,
-                alpha: float, settings: DesignSettings) -> np.ndarray:
+                alpha: float, gamma: float, settings: DesignSettings) -> np.ndarray:
     import cvxpy as cp
 
     lmi.A_t.value = (A * D[None, :]) / D[:, None]  # D⁻¹ A D
     lmi.R.value = np.diag(c / D)
-    lmi.G.value = np.eye(A.shape[0]) * (c * c / settings.gamma)
+    lmi.G.value = np.eye(A.shape[0]) * (c * c / gamma)
     lmi.lambda0.value = lambda0
     lmi.alpha.value = alpha
     lmi.margin.value = settings.margin
@@ -223,20 +231,22 @@ def _balance(Y: np.ndarray, k: np.ndarray, gamma: float) -> tuple[np.ndarray, fl
 
 def _solve(name: str, equation: str, A: np.ndarray, S: np.ndarray, D: np.ndarray, lambda0: float,
            alpha: float, settings: DesignSettings) -> LmiResult:
-    """Solve in heuristically balanced coordinates, then once more balanced from that solution."""
+    """Solve the λ₀-normalised LMI, heuristically balanced, then once more balanced from that solution."""
     n = A.shape[0]
     lmi = _riccati_lmi(np.ascontiguousarray(S, dtype=float).tobytes(), n, settings.objective)
     what = f"{name} LMI {equation} (λ0 = {lambda0:.6g}, decay = {alpha:g}, gamma = {settings.gamma:g})"
     k = np.flatnonzero(np.diag(S))
+    gamma = settings.gamma * lambda0  # (λ₀, γ) → (1, γλ₀)
     # The first solve only supplies the balancing, so a loose tolerance is enough (and more robust).
     # Clarabel occasionally fails on one scaling and not another: fall back to no scaling.
     rough = dataclasses.replace(settings, tolerance=max(settings.tolerance, 1e-6))
+    c0 = np.sqrt(gamma)  # brings the Schur block −c²I/γ̃ to −I whatever γλ₀ is
     try:
-        Y = _solve_once(lmi, what, A, D, 1.0, lambda0, alpha, rough)
+        Yt = _solve_once(lmi, what, A, D, c0, 1.0, alpha, gamma, rough)
     except SolverError:
-        Y = _solve_once(lmi, what, A, np.ones(n), 1.0, lambda0, alpha, rough)
-    D, c = _balance(Y, k, settings.gamma)
-    Y = _solve_once(lmi, what, A, D, c, lambda0, alpha, settings)
+        Yt = _solve_once(lmi, what, A, np.ones(n), c0, 1.0, alpha, gamma, rough)
+    D, c = _balance(Yt, k, gamma)
+    Y = lambda0 * _solve_once(lmi, what, A, D, c, 1.0, alpha, gamma, settings)
     stats = lmi.problem.solver_stats
     return LmiResult(
         name=name,
