@@ -18,10 +18,11 @@ import numpy as np
 from .channel import lift
 from .config import DesignSettings, Topology
 from .errors import InfeasibleError, SolverError
-from .periodic import Monodromy, dwell_map
-from .recertify import Check, Deployed, certify_analysis
+from .periodic import DENSE_MONODROMY, Monodromy, dwell_map, union_size
+from .recertify import Check, Deployed, certify_analysis, failed
 from .spectra import Analysis, analyze, check_assumptions
 from .synthesis import LmiResult, Synthesis, lmi_matrix, synthesize
+from .topology import brief
 
 LIFT_TOL = 1e-6  # relative deviation allowed between the full-formulation gains and L_s ⊗ I_5
 
@@ -124,7 +125,7 @@ def certify(analysis: Analysis, syn: Synthesis) -> Certificate:
     numbers = certify_analysis(analysis, Deployed(syn.gains, s.alpha_o, s.alpha_c, "design"))
     checks += numbers.checks
     notes += numbers.notes
-    reasons = tuple(f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
+    reasons = failed(checks)
     hints = () if not reasons else _hints(analysis, syn, checks)
     return Certificate(not reasons, reasons, tuple(checks), numbers.monodromy, tuple(notes), hints)
 
@@ -136,8 +137,8 @@ DWELL_GRID = 200  # common dwell times the hint of a failed monodromy scans
 def binding(analysis: Analysis) -> str:
     """Where λ0 comes from: its mode, component and value — what limits every gain."""
     mode = next(m for m in analysis.modes if m.name == analysis.lambda0_mode)
-    comp = min((c for c in mode.components if c.positive.size), key=lambda c: c.positive[0])
-    shown = ", ".join(comp.names[:6]) + (f" … ({len(comp.names)} followers)" if len(comp.names) > 6 else "")
+    comp = min((c for c in mode.components if c.lambda_min is not None), key=lambda c: c.lambda_min)
+    shown = brief(comp.names)
     return (f"the binding eigenvalue is λ0 = {analysis.lambda0:.6g} of mode {mode.name}, component {{{shown}}}; "
             + SUGGEST.format(file=analysis.topology.source))
 
@@ -148,17 +149,19 @@ def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str
     if any(name.startswith(("observer decay", "controller decay")) for name in failed):
         out.append(binding(analysis))
     if any(name.startswith("monodromy") for name in failed):
-        unreached = [f"in {m.name} {', '.join('{' + ', '.join(c.names) + '}' for c in m.components if not c.pinned)}"
+        unreached = [f"in {m.name} {', '.join('{' + brief(c.names) + '}' for c in m.components if not c.pinned)}"
                      for m in analysis.modes if any(not c.pinned for c in m.components)]
         sched = analysis.topology.schedule
-        grid = np.linspace(0.02, max(4.0, 4 * max(sched.dwell)), DWELL_GRID)
-        m = dwell_map(analysis, syn.L_s, syn.K_s, grid)
-        stable = ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in m.stable) or f"none up to {grid[-1]:.3g} s"
+        where = ""
+        if union_size(analysis.graphs, sched.sequence) <= DENSE_MONODROMY:
+            grid = np.linspace(0.02, max(4.0, 4 * max(sched.dwell)), DWELL_GRID)
+            m = dwell_map(analysis, syn.L_s, syn.K_s, grid)
+            stable = ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in m.stable) or f"none up to {grid[-1]:.3g} s"
+            where = (f"; stable common dwell times per mode: {stable} "
+                     f"(`uuvsynth analyze {analysis.topology.source} --dwell-map`)")
         out.append("the leader does not reach every component in every mode — "
                    + ("; ".join(unreached) or "no mode leaves one out")
-                   + f" — so estimation errors there run open loop between the modes that reach them; "
-                   f"stable common dwell times per mode: {stable} "
-                   f"(`uuvsynth analyze {analysis.topology.source} --dwell-map`)")
+                   + " — so estimation errors there run open loop between the modes that reach them" + where)
     return tuple(out)
 
 

@@ -214,7 +214,8 @@ Examples:
   uuvsynth analyze configs/example1.yaml             # spectrum, then exit 2: 3, 4 unreachable
   uuvsynth analyze configs/paper_switching.yaml --dwell-map
   uuvsynth analyze configs/paper_switching.yaml --dwell-map --dwell-range 0.05 3 --points 300 --json
-  uuvsynth analyze configs/ring8.yaml --suggest 3          # links or pins that raise λ0 most""")
+  uuvsynth analyze configs/ring8.yaml --suggest 3          # links or pins that raise λ0 most
+  uuvsynth analyze examples/scale/ring10000.yaml --full-spectrum --json > spectrum.json""")
 @click.argument("topology", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @click.option("--dwell-map", "with_map", is_flag=True,
@@ -224,8 +225,10 @@ Examples:
 @click.option("--points", type=click.IntRange(2, 100000), default=200, show_default=True, help="Grid points of --dwell-map.")
 @click.option("--suggest", "suggest_count", type=click.IntRange(1, 100), metavar="K",
               help="Up to K added links or pins per mode that most raise λ0 (greedy, first-order ranked, recomputed).")
+@click.option("--full-spectrum", "full", is_flag=True,
+              help="List every eigenvalue of every mode, however large (dense, O(n³) per component).")
 @_guarded
-def analyze(topology, as_json, with_map, dwell_range, points, suggest_count):
+def analyze(topology, as_json, with_map, dwell_range, points, suggest_count, full):
     """Spectra of H per mode with their components, λ_min and λ̄, and the paper's assumptions.
 
     Exit 0 when the assumption holds, 2 (after printing the analysis) when it does not.
@@ -239,9 +242,9 @@ def analyze(topology, as_json, with_map, dwell_range, points, suggest_count):
     from .synthesis import synthesize
 
     top = load_topology(topology)
-    analysis = run_analyze(top)
-    doc = report.analysis_document(analysis)
-    text = [report.analysis_text(analysis)]
+    analysis = run_analyze(top, full_spectrum=full)
+    doc = report.analysis_document(analysis, full)
+    text = [report.analysis_text(analysis, full)]
     if with_map:
         lo, hi = dwell_range
         if top.schedule is None:

@@ -24,10 +24,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .channel import Gains, controller_decay, observer_decay
+from .channel import Gains, controller_decay, interval_decay, observer_decay
 from .config import Topology
+from .errors import TopologyError
 from .periodic import Monodromy, all_orders_bound, schedule_monodromy
-from .topology import DENSE_LIMIT, dense_component_labels, topology_graphs
+from .topology import DENSE_LIMIT, brief, dense_component_labels, topology_graphs
 
 if TYPE_CHECKING:
     from .spectra import Analysis
@@ -119,6 +120,12 @@ class GainsCertificate:
         return 0 if self.certified else 1
 
 
+def failed(checks) -> tuple[str, ...]:
+    """One line per failed check: its value against its limit, or why it was not computed."""
+    return tuple(f"{c.name}: {c.detail}" if np.isnan(c.value) else
+                 f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
+
+
 def decay_passes(max_re: float, alpha: float) -> bool:
     """Decay at least α (up to EIG_TOL) and strictly stable even when α = 0."""
     return max_re <= -alpha + EIG_TOL and max_re < 0
@@ -131,9 +138,10 @@ class _Mode:
     name: str
     count: int  # positive eigenvalues
     lambda_min: float | None
-    obs: tuple[float, float] | None  # (max Re, at λ)
+    obs: tuple[float, float] | None  # (max Re, at λ); λ is NaN when the worst is over an interval
     ctl: tuple[float, float] | None
     unpinned: tuple[tuple[str, ...], ...]  # node names of components with eigenvalue 0
+    interval: tuple[float, float] | None = None  # [lo, hi] tested for components whose spectrum is not listed
 
 
 def _worst(decays: np.ndarray, lam: np.ndarray) -> tuple[float, float]:
@@ -141,11 +149,28 @@ def _worst(decays: np.ndarray, lam: np.ndarray) -> tuple[float, float]:
     return float(-decays[k]), float(lam[k])
 
 
-def _mode(name: str, lam: np.ndarray, gains: Gains, unpinned) -> _Mode:
-    if lam.size == 0:
+def _mode(name: str, lam: np.ndarray, gains: Gains, unpinned, intervals=None, count: int | None = None) -> _Mode:
+    """Worst decays over the listed eigenvalues ``lam`` and, for components whose spectrum is not
+    listed, over the intervals ``(lo, hi)`` (arrays) that hold their ``count`` eigenvalues."""
+    lo, hi = intervals if intervals is not None else (np.zeros(0), np.zeros(0))
+    if lam.size + lo.size == 0:
         return _Mode(name, 0, None, None, None, unpinned)
-    return _Mode(name, lam.size, float(lam.min()), _worst(observer_decay(gains.L_s, lam), lam),
-                 _worst(controller_decay(gains.K_s, lam), lam), unpinned)
+    obs_bound, ctl_bound = interval_decay(gains.L_s, gains.K_s, lo, hi) if lo.size else (lo, lo)
+    at = np.r_[lam, np.full(lo.size, np.nan)]  # over an interval the worst λ is not one eigenvalue
+    obs = _worst(np.r_[observer_decay(gains.L_s, lam), obs_bound], at)
+    ctl = _worst(np.r_[controller_decay(gains.K_s, lam), ctl_bound], at)
+    return _Mode(name, lam.size if count is None else count, float(np.min(np.r_[lam, lo])), obs, ctl, unpinned,
+                 (float(lo.min()), float(hi.max())) if lo.size else None)
+
+
+def _unpinned_notes(m: _Mode) -> list[str]:
+    """Components of a mode the leader does not reach: each named, or counted when there are many."""
+    if len(m.unpinned) <= 3:
+        return [f"mode {m.name}: eigenvalue 0 on component {{{brief(c)}}} (not reached by the leader in this mode)"
+                for c in m.unpinned]
+    size = sum(len(c) for c in m.unpinned)
+    return [f"mode {m.name}: eigenvalue 0 on {len(m.unpinned):,} components of {size:,} followers not reached by "
+            f"the leader in this mode, e.g. {{{brief(m.unpinned[0])}}}"]
 
 
 def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachable: tuple[str, ...],
@@ -156,27 +181,32 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
     for m in modes:
         for label, worst, alpha in (("observer", m.obs, deployed.alpha_o), ("controller", m.ctl, deployed.alpha_c)):
             if worst is not None:
+                where = (f"worst at λ = {worst[1]:.6g}" if np.isfinite(worst[1]) else
+                         f"worst over the interval [{m.interval[0]:.6g}, {m.interval[1]:.6g}]")
                 checks.append(Check(f"{label} decay, mode {m.name}", worst[0], -alpha, decay_passes(worst[0], alpha),
-                                    f"max Re eig over {m.count} eigenvalues λ > 0; worst at λ = {worst[1]:.6g}"))
+                                    f"max Re eig over {m.count} eigenvalues λ > 0; {where}"))
     checks.append(assumption)
-    notes = [f"mode {m.name}: eigenvalue 0 on component {{{', '.join(c)}}} (not reached by the leader in this mode)"
-             for m in modes for c in m.unpinned]
+    notes = [note for m in modes for note in _unpinned_notes(m)]
     mono, sched = None, top.schedule
     if sched is not None:
         graphs = graphs or topology_graphs(top)
-        if sched.order == "cyclic":
-            mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
-            for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
-                checks.append(Check(f"monodromy rho_{name}", rho, 1.0, rho < 1.0,
-                                    f"one period {mono.period:g} s, rate {rate:.4g} 1/s"))
-        else:
-            b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
-            for name, b in (("obs", b_obs), ("ctl", b_ctl)):
-                checks.append(Check(f"all-orders bound {name}", b, 1.0, b < 1.0,
-                                    f"max ‖product of {mm} transitions‖₂^(1/{mm}) (sufficient, not exact)"))
-            notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
-                         "and `uuvsynth verify` gives statistical evidence")
-    reasons = tuple(f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
+        try:
+            if sched.order == "cyclic":
+                mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
+                for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
+                    checks.append(Check(f"monodromy rho_{name}", rho, 1.0, rho < 1.0,
+                                        f"one period {mono.period:g} s, rate {rate:.4g} 1/s, {mono.method}"))
+            else:
+                b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
+                for name, b in (("obs", b_obs), ("ctl", b_ctl)):
+                    checks.append(Check(f"all-orders bound {name}", b, 1.0, b < 1.0,
+                                        f"max ‖product of {mm} transitions‖₂^(1/{mm}) (sufficient, not exact)"))
+                notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
+                             "and `uuvsynth verify` gives statistical evidence")
+        except TopologyError as exc:  # too large to test: not certified, and the reason says why
+            test = "monodromy" if sched.order == "cyclic" else "all-orders bound"
+            checks.append(Check(f"{test} not computed", float("nan"), 1.0, False, str(exc)))
+    reasons = failed(checks)
     lambda0, lambda0_mode, weakest, ctl = float("nan"), "", None, None
     for m in modes:  # the least λ and the least decays over the modes, in one pass
         if m.lambda_min is None:
@@ -201,11 +231,29 @@ def _assumption(name: str, fixed: bool, lam_min: float, unreachable: tuple[str, 
                  f"smallest eigenvalue of {what}" + (f"; unreachable: {', '.join(unreachable)}" if unreachable else ""))
 
 
+def _analysed_mode(m, graph, gains: Gains) -> _Mode:
+    """A mode of an analysis: listed eigenvalues exactly, the others over ``[λ_min, Gershgorin]``."""
+    unpinned = tuple(c.names for c in m.components if not c.pinned)
+    if m.positive is not None:
+        return _mode(m.name, m.positive, gains, unpinned)
+    listed = [c.positive for c in m.components if c.positive is not None]
+    big = [c for c in m.components if c.positive is None]
+    # Gershgorin: every eigenvalue of a component's block is at most max (2 d_i + b_i) over its nodes.
+    lo = np.array([c.lambda_min for c in big])
+    hi = np.array([float(np.max(2 * graph.degree[c.nodes] + graph.b[c.nodes])) for c in big])
+    return _mode(m.name, np.concatenate(listed) if listed else np.zeros(0), gains, unpinned, (lo, hi), m.count)
+
+
 def certify_analysis(analysis: Analysis, deployed: Deployed) -> GainsCertificate:
-    """The certificate from the numbers for one analysed topology (any size)."""
+    """The certificate from the numbers for one analysed topology (any size).
+
+    Components whose spectrum is not listed (more than ``spectra.SPECTRUM_LIMIT`` followers) are
+    tested over the whole interval from their ``λ_min`` (a lower bound) to Gershgorin's bound:
+    exact Routh–Hurwitz conditions over an interval (:func:`uuvsynth.channel.decays_at_least`),
+    so nothing between the extremes escapes.
+    """
     top = analysis.topology
-    modes = [_mode(m.name, m.positive, deployed.gains, tuple(c.names for c in m.components if not c.pinned))
-             for m in analysis.modes]
+    modes = [_analysed_mode(m, g, deployed.gains) for m, g in zip(analysis.modes, analysis.graphs)]
     a = analysis.assumption
     return _certificate(top, modes, _assumption(a.name, top.schedule is None, a.lambda_min, a.unreachable),
                         a.unreachable, deployed, analysis.graphs)

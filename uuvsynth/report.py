@@ -17,6 +17,7 @@ from .channel import Gains, lift
 from .errors import ConfigError
 from .output import fmt, plain, vec, versions
 from .recertify import Deployed, GainsCertificate
+from .topology import brief
 from .yamlio import read_yaml
 
 if TYPE_CHECKING:
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from .whatif import FailureResult, WhatIf
     from .config import Topology
     from .periodic import DwellMap
-    from .spectra import Analysis
+    from .spectra import Analysis, ModeSpectrum
     from .synthesis import LmiResult
 
 GAINS_SCHEMA = "uuvsynth/gains/1"
@@ -35,27 +36,62 @@ GAINS_SCHEMA = "uuvsynth/gains/1"
 # --------------------------------------------------------------------------------------------------
 
 
-def analysis_document(analysis: Analysis) -> dict:
-    """Spectra with component node sets, λ0 and the assumption (``analyze --json``; gains file)."""
+LIST_LIMIT = 100  # followers: modes with more are summarised in documents and text (see README)
+SHOWN_COMPONENTS = 10  # the largest components of a summarised mode, each with its extremes
+SHOWN_NAMES = 100  # unreached followers named in a summary
+
+
+def _listed(m: ModeSpectrum, full: bool) -> bool:
+    return m.eigenvalues is not None and (full or m.size <= LIST_LIMIT)
+
+
+def _unreached(m: ModeSpectrum) -> list[str]:
+    return [name for c in m.components if not c.pinned for name in c.names]
+
+
+def _mode_document(m: ModeSpectrum, full: bool) -> dict:
+    doc = {"followers": m.size, "lambda_min": m.lambda_min, "lambda_max": m.lambda_max}
+    if _listed(m, full):
+        doc["eigenvalues"] = m.eigenvalues
+        doc["components"] = [{"nodes": list(c.names), "pinned": c.pinned, "eigenvalues": c.eigenvalues}
+                             for c in m.components]
+        return doc
+    largest = sorted(m.components, key=lambda c: -c.size)[:SHOWN_COMPONENTS]
+    sizes: dict[int, int] = {}
+    for c in m.components:
+        sizes[c.size] = sizes.get(c.size, 0) + 1
+    unreached = _unreached(m)
+    doc.update({
+        "eigenvalues": None,  # summarised: the whole spectrum with `uuvsynth analyze --full-spectrum --json`
+        "positive": m.count, "zeros": m.zero_count,
+        "components": [{"size": c.size, "pinned": c.pinned, "lambda_min": c.lambda_min, "lambda_max": c.lambda_max,
+                        "first": c.names[0]} for c in largest],
+        "component_sizes": {str(k): v for k, v in sorted(sizes.items(), reverse=True)},
+        "unreached": unreached[:SHOWN_NAMES], "unreached_count": len(unreached),
+    })
+    return doc
+
+
+def analysis_document(analysis: Analysis, full: bool = False) -> dict:
+    """Spectra with component node sets, λ0 and the assumption (``analyze --json``; gains file).
+
+    A mode of more than ``LIST_LIMIT`` followers (or whose spectrum was not listed) is summarised:
+    its extremes, its largest components, the count of components of each size and the followers
+    the leader does not reach; ``full`` lists every mode whose spectrum is known.
+    """
     top = analysis.topology
     a = analysis.assumption
+    topology = {"name": top.name, "file": top.source, "sha256": top.sha256}
+    if top.generator is not None:
+        topology["generator"] = top.generator
     return {
-        "topology": {"name": top.name, "file": top.source, "sha256": top.sha256},
+        "topology": topology,
         "kind": "switching" if top.switching else "fixed",
         "lambda0": analysis.lambda0,
         "lambda0_mode": analysis.lambda0_mode,
-        "modes": {
-            m.name: {
-                "eigenvalues": m.eigenvalues,
-                "lambda_min": m.lambda_min,
-                "components": [
-                    {"nodes": list(c.names), "pinned": c.pinned, "eigenvalues": c.eigenvalues}
-                    for c in m.components
-                ],
-            }
-            for m in analysis.modes
-        },
-        "assumption": {"name": a.name, "holds": a.holds, "lambda_min": a.lambda_min, "unreachable": list(a.unreachable)},
+        "modes": {m.name: _mode_document(m, full) for m in analysis.modes},
+        "assumption": {"name": a.name, "holds": a.holds, "lambda_min": a.lambda_min,
+                       "unreachable": list(a.unreachable[:SHOWN_NAMES]), "unreachable_count": len(a.unreachable)},
     }
 
 
@@ -218,18 +254,39 @@ def describe_topology(top: Topology) -> str:
     return f"{top.name} ({top.source}): {top.n_followers} followers, {kind}"
 
 
-def analysis_text(analysis: Analysis) -> str:
-    lines = [describe_topology(analysis.topology)]
-    for m in analysis.modes:
-        lam = "none" if m.lambda_min is None else f"{m.lambda_min:.6f}"
-        lines.append(f"  mode {m.name}: spec(H) = {vec(m.eigenvalues)}   λ_min = {lam}")
+def _mode_text(m: ModeSpectrum, full: bool) -> list[str]:
+    lam = "none" if m.lambda_min is None else f"{m.lambda_min:.6f}"
+    if _listed(m, full):
+        lines = [f"  mode {m.name}: spec(H) = {vec(m.eigenvalues)}   λ_min = {lam}"]
         for c in m.components:
             tag = "pinned" if c.pinned else "NOT pinned (eigenvalue 0)"
             lines.append(f"    component {{{', '.join(c.names)}}}: {tag}, eigenvalues {vec(c.eigenvalues)}")
+        return lines
+    sizes: dict[int, int] = {}
+    for c in m.components:
+        sizes[c.size] = sizes.get(c.size, 0) + 1
+    shown = ", ".join(f"{count:,} of {size:,}" for size, count in sorted(sizes.items(), reverse=True)[:6])
+    more = ", …" if len(sizes) > 6 else ""
+    lines = [f"  mode {m.name}: {m.size:,} followers, λ_min = {lam}, λ_max = {m.lambda_max:.6g}; "
+             f"{len(m.components):,} component{'s' if len(m.components) > 1 else ''} ({shown}{more} followers)"]
+    unreached = _unreached(m)
+    if unreached:
+        lines.append(f"    NOT pinned (eigenvalue 0): {m.zero_count:,} components, followers {brief(unreached, 20)}")
+    return lines
+
+
+def analysis_text(analysis: Analysis, full: bool = False) -> str:
+    """What ``uuvsynth analyze`` prints: every eigenvalue of small modes, a summary of large ones."""
+    lines = [describe_topology(analysis.topology)]
+    for m in analysis.modes:
+        lines += _mode_text(m, full)
+    if not all(_listed(m, full) for m in analysis.modes):
+        lines.append(f"  (modes of more than {LIST_LIMIT} followers are summarised; "
+                     "`uuvsynth analyze --full-spectrum` lists every eigenvalue)")
     sym = "λ_min(H)" if analysis.topology.schedule is None else "λ̄"
     lines.append(f"  {sym} = {analysis.lambda0:.6f} (mode {analysis.lambda0_mode})")
     a = analysis.assumption
-    verdict = "holds" if a.holds else f"FAILS: unreachable {', '.join(a.unreachable)}"
+    verdict = "holds" if a.holds else f"FAILS: unreachable {brief(a.unreachable, 20)}"
     lines.append(f"  {a.name}: {verdict} (smallest eigenvalue {a.lambda_min:.6g})")
     return "\n".join(lines)
 

@@ -8,6 +8,8 @@ of silence followed by the out-of-memory killer:
   lists, the structure matrices in CSR, the eigensolver's work vectors);
 * simulation: about ``STATE_BYTES`` per stacked row (the state, the RK4 stages and their
   temporaries) and, when whole trajectories are recorded, ``RECORD_BYTES`` per row and record;
+* a whole spectrum of a component of n followers (``analyze --full-spectrum``): ``DENSE_BYTES · n²``
+  (the dense block, its LAPACK copy and workspace);
 * the time grid: at most ``MAX_GRID_STEPS`` steps of ``verify.dt`` (about 5.5 hours at 1 ms).
 
 The memory limit is 75 % of the machine's physical memory.
@@ -22,6 +24,7 @@ from .errors import ConfigError
 DESIGN_BYTES = 500
 STATE_BYTES = 6_000
 RECORD_BYTES = 500
+DENSE_BYTES = 24
 MAX_GRID_STEPS = 20_000_000
 MEMORY_SHARE = 0.75
 FALLBACK_MEMORY = 16 * 2**30  # when the platform does not say
@@ -52,6 +55,12 @@ def check_design(where: str, followers: int, edges_per_mode: list[int]) -> None:
     need = DESIGN_BYTES * sum(followers + e for e in edges_per_mode or [0])
     _check(need, where, f"a topology of {followers:,} followers and {sum(edges_per_mode):,} links",
            "split the fleet or use fewer modes")
+
+
+def check_dense_spectrum(where: str, size: int) -> None:
+    """Refuse a dense eigen-decomposition that would not fit in memory."""
+    _check(DENSE_BYTES * float(size) ** 2, where, f"the whole spectrum of a component of {size:,} followers",
+           "drop --full-spectrum: λ_min and λ_max are computed without it")
 
 
 def check_simulation(where: str, rows: int, records: int, record: bool) -> None:

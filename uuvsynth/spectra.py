@@ -4,6 +4,14 @@ Each mode's spectrum is assembled from its connected components (the paper's "su
 a component with a pinned node has ``H^p ≻ 0``; one without has ``H^p = L^p`` with exactly one zero
 eigenvalue (eigenvector 1 on the component). That zero is known from the graph, so it is reported
 as an exact ``0.0`` rather than as whatever rounding leaves of it; every other eigenvalue is positive.
+
+Scale. Components of up to ``SPECTRUM_LIMIT`` followers get their whole spectrum (dense
+``eigvalsh``, batched over components of equal size). Larger ones get their extremes only, by
+Lanczos (ARPACK ``eigsh``): ``λ_max`` directly and the smallest positive eigenvalue as the largest
+of ``s I − H^p`` (``s`` Gershgorin's bound), with the structural zero of an unpinned component
+projected out exactly (``x ↦ x − mean(x)·1``). The reported ``λ_min`` is a lower bound — the safe
+side for λ0: for a pinned component the Collatz–Wielandt bound of the Lanczos vector, which holds
+whether or not Lanczos converged (see :func:`extreme_eigenvalues`). ``analyze(..., full_spectrum=True)`` lists every eigenvalue of every component.
 """
 
 from __future__ import annotations
@@ -14,7 +22,12 @@ import numpy as np
 
 from .config import Topology
 from .errors import TopologyError
-from .topology import Graph, assumption_message, topology_graphs, union_graph
+from .resources import check_dense_spectrum
+from .topology import Component, Graph, assumption_message, blocks, topology_graphs, union_graph
+
+SPECTRUM_LIMIT = 2000  # followers per component: up to this many, the whole spectrum (dense eigvalsh)
+LANCZOS_TOL = 1e-10  # relative accuracy asked of ARPACK for the extreme eigenvalues
+BATCH_ENTRIES = 2**24  # matrix entries per batched eigvalsh (128 MB of float64)
 
 
 @dataclass(frozen=True)
@@ -29,18 +42,31 @@ class ComponentSpectrum:
         Follower names of ``nodes``.
     pinned : bool
         Whether the leader reaches the component in this mode.
-    eigenvalues : ndarray, shape (len(nodes),)
-        Ascending; the first is exactly 0.0 when ``pinned`` is False.
+    eigenvalues : ndarray, shape (len(nodes),), or None
+        Ascending; the first is exactly 0.0 when ``pinned`` is False. None for a component larger
+        than ``SPECTRUM_LIMIT`` (only its extremes are computed).
+    lambda_min : float or None
+        Smallest positive eigenvalue; None for a single follower without pin (spectrum {0}).
+    lambda_max : float
+        Largest eigenvalue.
     """
 
     nodes: np.ndarray
     names: tuple[str, ...]
     pinned: bool
-    eigenvalues: np.ndarray
+    eigenvalues: np.ndarray | None
+    lambda_min: float | None
+    lambda_max: float
 
     @property
-    def positive(self) -> np.ndarray:
-        """The eigenvalues λ > 0 (all but the structural zero of an unpinned component)."""
+    def size(self) -> int:
+        return int(self.nodes.size)
+
+    @property
+    def positive(self) -> np.ndarray | None:
+        """The eigenvalues λ > 0 (all but the structural zero of an unpinned component), or None."""
+        if self.eigenvalues is None:
+            return None
         return self.eigenvalues if self.pinned else self.eigenvalues[1:]
 
 
@@ -51,25 +77,40 @@ class ModeSpectrum:
     Attributes
     ----------
     name : str
-    eigenvalues : ndarray, shape (N,)
-        spec(H), ascending, with exact zeros for unpinned components.
-    positive : ndarray
+    eigenvalues : ndarray, shape (N,), or None
+        spec(H), ascending, with exact zeros for unpinned components; None when a component is
+        larger than ``SPECTRUM_LIMIT``.
+    positive : ndarray or None
         The eigenvalues λ > 0, ascending: the ones the gains must stabilise (SPEC A7.2).
     components : tuple of ComponentSpectrum
     lambda_min : float or None
         Smallest positive eigenvalue (79); None when the mode has none (no edge reaches the leader and
         no follower has a neighbour).
+    lambda_max : float
+        Largest eigenvalue (0 for a mode without links or pins).
     """
 
     name: str
-    eigenvalues: np.ndarray
-    positive: np.ndarray
+    eigenvalues: np.ndarray | None
+    positive: np.ndarray | None
     components: tuple[ComponentSpectrum, ...]
     lambda_min: float | None
+    lambda_max: float
+
+    @property
+    def size(self) -> int:
+        """Number of followers."""
+        return sum(c.size for c in self.components)
 
     @property
     def zero_count(self) -> int:
-        return self.eigenvalues.size - self.positive.size
+        """Zero eigenvalues: one per component the leader does not reach."""
+        return sum(not c.pinned for c in self.components)
+
+    @property
+    def count(self) -> int:
+        """Positive eigenvalues."""
+        return self.size - self.zero_count
 
 
 @dataclass(frozen=True)
@@ -119,25 +160,107 @@ class Analysis:
     lambda0_mode: str
     assumption: AssumptionCheck
 
+    @property
+    def listed(self) -> bool:
+        """Whether every mode's whole spectrum is known (else only its extremes)."""
+        return all(m.eigenvalues is not None for m in self.modes)
 
-def mode_spectrum(graph: Graph, names: tuple[str, ...]) -> ModeSpectrum:
-    """Spectrum of one mode, assembled component by component (paper Example 1)."""
-    H = graph.H
-    comps = []
-    for c in graph.components:
-        idx = c.nodes
-        lam = np.linalg.eigvalsh(H[np.ix_(idx, idx)] if graph.dense else H[idx][:, idx].toarray())
-        if not c.pinned:
-            lam[0] = 0.0  # the structural zero of L^p, eigenvector 1 on the component
-        comps.append(ComponentSpectrum(c.nodes, tuple(names[i] for i in c.nodes), c.pinned, lam))
-    eigenvalues = np.sort(np.concatenate([c.eigenvalues for c in comps]))
-    positive = np.sort(np.concatenate([c.positive for c in comps]))
+
+def _dense_spectra(graph: Graph, comps: list[Component]) -> list[np.ndarray]:
+    """Whole spectra of small components, batched by size."""
+    out: dict[int, np.ndarray] = {}
+    by_size: dict[int, list[int]] = {}
+    for k, c in enumerate(comps):
+        by_size.setdefault(c.size, []).append(k)
+    for s, idx in by_size.items():
+        chunk = max(1, BATCH_ENTRIES // (s * s))
+        for start in range(0, len(idx), chunk):
+            part = idx[start:start + chunk]
+            lam = np.linalg.eigvalsh(blocks(graph, np.stack([comps[k].nodes for k in part])))
+            out.update(zip(part, lam))
+    return [out[k] for k in range(len(comps))]
+
+
+def extreme_eigenvalues(H, pinned: bool) -> tuple[float, float]:
+    """Smallest positive and largest eigenvalue of one component's sparse block, by Lanczos.
+
+    Parameters
+    ----------
+    H : scipy.sparse matrix, shape (n, n)
+        ``H^p`` of a connected component (symmetric, diagonally dominant).
+    pinned : bool
+        Whether a node is pinned; if not, the structural zero (eigenvector 1) is projected out.
+
+    Returns
+    -------
+    lambda_min, lambda_max : float
+        ``lambda_min`` is a lower bound. Pinned, ``H^p`` is an irreducible nonsingular M-matrix
+        whose smallest eigenvector is positive, and for any ``x > 0`` the Collatz–Wielandt bound
+        ``min_i (H x)_i / x_i ≤ λ_min`` holds whether or not Lanczos converged; with the Lanczos
+        vector it is within ~1e-5 relative of the Ritz value (which is an upper bound). Unpinned,
+        the Ritz value less its residual norm (a bound on the eigenvalue Lanczos found).
+    """
+    from scipy.sparse.linalg import LinearOperator, eigsh
+
+    n = H.shape[0]
+    s = float(np.max(2 * H.diagonal()))  # Gershgorin: spec(H) ⊂ [0, max 2 H_ii] (H_ii ≥ Σ|offdiag|)
+    top = float(eigsh(H, k=1, which="LA", tol=LANCZOS_TOL, return_eigenvectors=False)[0])
+
+    def flipped(x):
+        x = np.ravel(x)
+        if not pinned:
+            x = x - x.mean()
+        return s * x - H @ x
+
+    theta, v = eigsh(LinearOperator((n, n), matvec=flipped, dtype=float), k=1, which="LA", tol=LANCZOS_TOL)
+    v = v[:, 0]
+    if pinned:
+        x = np.abs(v)
+        if x.min() > 0:
+            return float(np.min((H @ x) / x)), top
+    v = v - (0.0 if pinned else v.mean())
+    v /= np.linalg.norm(v)
+    lam = s - float(theta[0])
+    return max(lam - float(np.linalg.norm(H @ v - lam * v)), 0.0), top
+
+
+def mode_spectrum(graph: Graph, names: tuple[str, ...], full: bool = False) -> ModeSpectrum:
+    """Spectrum of one mode, assembled component by component (paper Example 1).
+
+    Parameters
+    ----------
+    graph : Graph
+    names : tuple of str
+        Follower names.
+    full : bool
+        Whole spectra of every component, however large (dense: O(n³) per component).
+    """
+    comps = list(graph.components)
+    if full:
+        check_dense_spectrum(f"mode {graph.name}", max(c.size for c in comps))
+    small = [k for k, c in enumerate(comps) if full or c.size <= SPECTRUM_LIMIT]
+    spectra: list[np.ndarray | None] = [None] * len(comps)
+    for k, lam in zip(small, _dense_spectra(graph, [comps[k] for k in small]) if small else []):
+        spectra[k] = lam
+    out = []
+    for c, lam in zip(comps, spectra):
+        if lam is not None:
+            if not c.pinned:
+                lam[0] = 0.0  # the structural zero of L^p, eigenvector 1 on the component
+            positive = lam if c.pinned else lam[1:]
+            low, high = (float(positive[0]) if positive.size else None), float(lam[-1])
+        else:
+            low, high = extreme_eigenvalues(graph.H[c.nodes][:, c.nodes], c.pinned)
+        out.append(ComponentSpectrum(c.nodes, tuple(names[i] for i in c.nodes), c.pinned, lam, low, high))
+    listed = all(c.eigenvalues is not None for c in out)
+    lows = [c.lambda_min for c in out if c.lambda_min is not None]
     return ModeSpectrum(
         name=graph.name,
-        eigenvalues=eigenvalues,
-        positive=positive,
-        components=tuple(comps),
-        lambda_min=float(positive[0]) if positive.size else None,
+        eigenvalues=np.sort(np.concatenate([c.eigenvalues for c in out])) if listed else None,
+        positive=np.sort(np.concatenate([c.positive for c in out])) if listed else None,
+        components=tuple(out),
+        lambda_min=min(lows) if lows else None,
+        lambda_max=max((c.lambda_max for c in out), default=0.0),
     )
 
 
@@ -154,25 +277,33 @@ def largest_eigenvalue(graph: Graph) -> float:
         return float(np.max(2 * graph.degree + graph.b))
 
 
-def _assumption(topology: Topology, graphs: tuple[Graph, ...]) -> AssumptionCheck:
+def _assumption(topology: Topology, graphs: tuple[Graph, ...], modes: tuple[ModeSpectrum, ...]) -> AssumptionCheck:
     if topology.schedule is None:
-        name, g = "Assumption 2", graphs[0]
+        name, g, spectrum = "Assumption 2", graphs[0], modes[0]
     else:
         cycle = sorted(set(topology.schedule.sequence))
         name, g = "Assumption 3", union_graph([graphs[k] for k in cycle])
-    # Smallest eigenvalue of the (union) H: the quantity Lemma 3 makes positive.
-    lam = float(np.linalg.eigvalsh(g.dense_H())[0]) if g.n <= 2000 else float("nan")
+        spectrum = mode_spectrum(g, topology.followers)
     unreachable = tuple(topology.followers[i] for i in g.unreachable)
-    return AssumptionCheck(name=name, holds=not unreachable, lambda_min=lam, unreachable=unreachable)
+    # Smallest eigenvalue of the (union) H: the quantity Lemma 3 makes positive.
+    lam = 0.0 if unreachable else (spectrum.lambda_min or 0.0)
+    return AssumptionCheck(name=name, holds=not unreachable, lambda_min=float(lam), unreachable=unreachable)
 
 
-def analyze(topology: Topology) -> Analysis:
+def analyze(topology: Topology, full_spectrum: bool = False) -> Analysis:
     """Graph matrices, spectra, λ0 and the paper's assumption for a topology.
+
+    Parameters
+    ----------
+    topology : Topology
+    full_spectrum : bool
+        List every eigenvalue of every component, however large (else only the extremes of
+        components above ``SPECTRUM_LIMIT`` followers).
 
     Does not raise when the assumption fails (so it can be reported); see :func:`check_assumptions`.
     """
     graphs = topology_graphs(topology)
-    modes = tuple(mode_spectrum(g, topology.followers) for g in graphs)
+    modes = tuple(mode_spectrum(g, topology.followers, full_spectrum) for g in graphs)
     candidates = [(m.lambda_min, m.name) for m in modes if m.lambda_min is not None]
     lambda0, lambda0_mode = min(candidates) if candidates else (float("nan"), "")
     return Analysis(
@@ -181,7 +312,7 @@ def analyze(topology: Topology) -> Analysis:
         modes=modes,
         lambda0=float(lambda0),
         lambda0_mode=lambda0_mode,
-        assumption=_assumption(topology, graphs),
+        assumption=_assumption(topology, graphs, modes),
     )
 
 

@@ -168,6 +168,26 @@ def dense_component_labels(linked: np.ndarray) -> np.ndarray:
         labels = new
 
 
+def blocks(graph: Graph, nodes: np.ndarray) -> np.ndarray:
+    """Principal blocks of ``H`` on disjoint node sets of one size, shape (B, s, s), from the edge list.
+
+    ``nodes`` (B, s) holds node sets that no edge of the graph leaves (components of this graph or
+    of a union it belongs to), so every edge with one end in a set has both there.
+    """
+    count, s = nodes.shape
+    block = np.full(graph.n, -1)
+    pos = np.zeros(graph.n, dtype=np.int64)
+    block[nodes.ravel()] = np.repeat(np.arange(count), s)
+    pos[nodes.ravel()] = np.tile(np.arange(s), count)
+    out = np.zeros((count, s, s))
+    inside = block[graph.i] >= 0
+    k, a, b, w = block[graph.i[inside]], pos[graph.i[inside]], pos[graph.j[inside]], graph.w[inside]
+    np.add.at(out, (k, a, b), -w)  # add.at: an edge listed in two modes (a union) adds up
+    np.add.at(out, (k, b, a), -w)
+    out[:, np.arange(s), np.arange(s)] = (graph.degree + graph.b)[nodes]
+    return out
+
+
 def build_graph(name: str, n: int, i, j, w, b) -> Graph:
     """Graph from edge arrays (``i < j``) and pinning weights."""
     return Graph(name, n, np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64),
@@ -194,9 +214,22 @@ def union_graph(graphs: tuple[Graph, ...] | list[Graph], name: str = "union") ->
                        np.concatenate([g.w for g in graphs]), sum(g.b for g in graphs))
 
 
+def brief(names, limit: int = 6) -> str:
+    """Follower names for a message: all of a few, the first ``limit`` of many with the count."""
+    names = list(names)
+    shown = ", ".join(names[:limit])
+    return shown + (f" … ({len(names):,} followers)" if len(names) > limit else "")
+
+
 def assumption_message(top: Topology, unreachable) -> str:
     """The one-line reason of a failed Assumption 2 or 3: file, YAML path, followers, what to do."""
-    who = ", ".join(unreachable)
+    who = brief(unreachable, 20)
+    if top.generator is not None and "graph" in top.generator:
+        denser = " or raise generate.range" if top.generator["graph"] == "random-geometric" else ""
+        drop = " or lower generate.modes.dropout" if top.schedule is not None else ""
+        return (f"{top.source}: generate.pins: followers {who} are not reachable from the leader "
+                f"({'Assumption 2' if top.schedule is None else 'Assumption 3, over one cycle'}); "
+                f"pin more followers{denser}{drop}")
     if top.schedule is None:
         mode = top.modes[0].name
         path = "leader" if mode == "fixed" else f"modes.{mode}.leader"

@@ -25,6 +25,7 @@ import numpy as np
 
 from .channel import decays_at_least, interval_decay
 from .config import Mode, Topology
+from .errors import ConfigError
 from .periodic import Monodromy
 from .recertify import Deployed, GainsCertificate, certify_gains
 from .topology import topology_graphs
@@ -32,6 +33,7 @@ from .topology import topology_graphs
 EXACT_LIMIT = 64  # followers: up to this many (or with a schedule) every failure is re-certified exactly
 PAIRS_LIMIT = 2000  # --pairs: every pair up to this many, a seeded sample of this many beyond
 PAIRS_SEED = 0
+FLEET_LIMIT = 2000  # followers: what-if re-certifies once per link, pin and vehicle — quadratic beyond
 
 
 @dataclass(frozen=True)
@@ -331,6 +333,10 @@ def what_if(topology: Topology, deployed: Deployed, pairs: bool = False) -> What
     pairs : bool
         Also every pair of single failures, up to ``PAIRS_LIMIT`` (a seeded sample beyond).
     """
+    if topology.n_followers > FLEET_LIMIT:
+        raise ConfigError(f"{topology.source}: followers: what-if handles fleets of up to {FLEET_LIMIT:,} followers "
+                          f"(one re-certification per link, pin and vehicle), this one has {topology.n_followers:,}; "
+                          "`uuvsynth certify --gains` re-certifies a changed topology directly")
     singles = failures_of(topology)
     if topology.n_followers <= EXACT_LIMIT or topology.schedule is not None:
         single_results = _exact(topology, deployed, [(f,) for f in singles])
