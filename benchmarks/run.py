@@ -195,6 +195,180 @@ def whatif_200(args) -> Result:
 
 
 # --------------------------------------------------------------------------------------------------
+# Issue 8: scale
+# --------------------------------------------------------------------------------------------------
+
+
+def _child(argv: list[str]) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (GB) of a command in a fresh process."""
+    import subprocess
+
+    code = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+            "subprocess.run(sys.argv[1:], check=True, capture_output=True); "
+            "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    out = subprocess.run([sys.executable, "-c", code, *argv], check=True, capture_output=True, text=True).stdout.split()
+    return float(out[0]), float(out[1]) / 2**20
+
+
+def _dense_peer(n: int) -> float:
+    """Seconds of dense eigvalsh on an n-node structure matrix (the path sparse spectra replace)."""
+    from uuvsynth.topology import topology_graphs
+
+    H = topology_graphs(ring(n))[0].dense_H()
+    return best_of(lambda: np.linalg.eigvalsh(H), repeat=1)
+
+
+@target
+def design_rgg_100k(args) -> Result:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        seconds, gb = _child([sys.executable, "-m", "uuvsynth", "design", str(ROOT / "examples/scale/acoustic_100k.yaml"),
+                              "-o", str(Path(tmp) / "g.yaml")])
+    peer = _dense_peer(3000)
+    return Result("design_rgg_100k", f"`uuvsynth design examples/scale/acoustic_100k.yaml` (10⁵ followers, "
+                  f"mean degree ≈ 8, 1 % pinned), peak {gb:.2f} GB", f"dense eigvalsh at 3,000 nodes: {peer:.1f} s "
+                  f"(× (10⁵/3000)³ ≈ {peer * (1e5 / 3000) ** 3 / 86400:.0f} days at 10⁵)", seconds, "s",
+                  "≤ 15 s, ≤ 2 GB", seconds <= 15 and gb <= 2)
+
+
+@target
+def lambda_min_1e6(args) -> Result:
+    import scipy.sparse as sp
+
+    from uuvsynth.spectra import extreme_eigenvalues
+
+    n = 200_000 if args.quick else 1_000_000
+    top = parse_topology({"followers": n, "generate": {"graph": "erdos-renyi", "mean_degree": 8, "seed": 1,
+                                                       "pins": {"every": 100, "reach_all": True}}}, "er.yaml")
+    from uuvsynth.topology import topology_graphs
+
+    g = topology_graphs(top)[0]
+    c = max(g.components, key=lambda c: c.size)
+    H = sp.csr_matrix(g.H)[c.nodes][:, c.nodes]
+    seconds = best_of(lambda: extreme_eigenvalues(H, True), repeat=1)
+    peer = _dense_peer(3000)
+    return Result("lambda_min_1e6", f"λ_min and λ_max of the sparse H of an Erdős–Rényi graph, {c.size:,} nodes "
+                  "(mean degree 8, 1 % pinned), Lanczos + Collatz–Wielandt bound", f"dense eigvalsh at 3,000 nodes: "
+                  f"{peer:.1f} s", seconds, "s", "≤ 10 s", seconds <= 10)
+
+
+@target
+def monodromy_2000(args) -> Result:
+    top = uuvsynth.load_topology(ROOT / "examples/scale/dropout_2000.yaml")
+    t = time.perf_counter()
+    d = uuvsynth.design(top)
+    seconds = time.perf_counter() - t
+    return Result("monodromy_2000", "design + certificate (modal Arnoldi monodromy) of "
+                  "examples/scale/dropout_2000.yaml, 2 modes, 2,000 followers", "absolute (dense 6000 × 6000 expm "
+                  "per mode was the old path: 21 s at 1,000)", seconds, "s", "≤ 30 s",
+                  seconds <= 30 and d.certificate.certified)
+
+
+@target
+def verify_paper(args) -> Result:
+    from uuvsynth.verification import run_metrics
+
+    path = ROOT / "configs" / "paper_switching.yaml"
+    seconds, _ = _child([sys.executable, "-m", "uuvsynth", "verify", str(path)])
+    top = uuvsynth.load_topology(path)
+    d = uuvsynth.design(top)
+    runs = tuple(Run(m, law) for m in ("linear", "nonlinear") for law in ("deso", "baseline"))
+    auto = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs, record=False)
+    fine = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs, record=False,
+                         settings=replace(top.verify, integrator="rk4", dt=1e-4))
+    worst = max(abs(getattr(run_metrics(a), k) / getattr(run_metrics(f), k) - 1)
+                for a, f in zip(auto, fine) for k in ("e_p", "e_v", "peak_u"))
+    return Result("verify_paper", f"`uuvsynth verify configs/paper_switching.yaml` (both models + baseline); "
+                  f"metrics within {worst:.1e} relative of RK4 at dt = 1e-4", "absolute", seconds, "s",
+                  "≤ 5 s and ≤ 1e-3", seconds <= 5 and worst <= 1e-3)
+
+
+def _linear_fleet(n: int, seconds: float):
+    """A pinned ring on the double integrator under a constant current: our integrator's final
+    state, and the same cascade (59)/(61) as a sparse linear system for solve_ivp and expm_multiply."""
+    import scipy.sparse as sp
+
+    from uuvsynth.channel import A_0s, A_s, B_0s, C_s
+    from uuvsynth.topology import topology_graphs
+
+    top = ring(n)
+    d = uuvsynth.design(top)
+    s = replace(top.verify, duration=seconds, record_dt=seconds, disturbance=CURRENT, model="linear", baseline=False)
+    run = lambda: simulate_runs(top, d.analysis.graphs, d.synthesis.gains, (Run("linear", "deso"),), settings=s)[0]  # noqa: E731
+    H = sp.csr_matrix(topology_graphs(top)[0].H)
+    L_s, K_s = d.synthesis.L_s, d.synthesis.K_s
+    I = sp.identity(n, format="csr")
+    Gamma, Pi = np.array([[0.0, 0.0, 1.0]]), np.eye(2, 3)
+    F = sp.bmat([[sp.kron(I, A_s) - sp.kron(H, np.outer(L_s, C_s[0])), None],
+                 [sp.kron(I, B_0s @ Gamma) - sp.kron(H, B_0s @ K_s[None, :] @ Pi),
+                  sp.kron(I, A_0s) + sp.kron(H, B_0s @ K_s[None, :])]], format="csr")
+    tr = run()
+    r = np.array(top.formation)
+    z0, z1 = [], []
+    for c in range(5):  # channel by channel, from the recorded start and end
+        e = np.zeros((n, 3))
+        e[:, 2] = CURRENT[0].value[c]
+        eps = np.c_[tr.p[0, :, c] - tr.p0[0, c] - r[:, c], -np.full(n, tr.v0[0, c])]
+        z0.append(np.r_[e.ravel(), eps.ravel()])
+        e1 = np.c_[tr.p[-1, :, c] - tr.x_hat[-1, :, c, 0], tr.v[-1, :, c] - tr.x_hat[-1, :, c, 1],
+                   tr.d[-1, :, c] - tr.x_hat[-1, :, c, 2]]
+        eps1 = np.c_[tr.p[-1, :, c] - tr.p0[-1, c] - r[:, c], tr.v[-1, :, c] - tr.v0[-1, c]]
+        z1.append(np.r_[e1.ravel(), eps1.ravel()])
+    return run, F, np.array(z0).T, np.array(z1).T
+
+
+@target
+def linear_1000_vs_solve_ivp(args) -> Result:
+    from scipy.integrate import solve_ivp
+    from scipy.sparse.linalg import expm_multiply
+
+    T = 10.0
+    run, F, z0, ours = _linear_fleet(1000, T)
+    reference = expm_multiply(F * T, z0)
+    ivp = lambda: solve_ivp(lambda t, z: (F @ z.reshape(-1, 5)).ravel(), (0, T), z0.ravel(), method="RK45",  # noqa: E731
+                            rtol=1e-6, atol=1e-9 * np.abs(z0).max())
+    t_ours, t_ivp = best_of(run, 2), best_of(ivp, 2)
+    theirs = ivp().y[:, -1].reshape(-1, 5)
+    err = lambda z: float(np.linalg.norm(z - reference) / np.linalg.norm(reference))  # noqa: E731
+    ratio = t_ours / t_ivp
+    return Result("linear_1000_vs_solve_ivp", f"linear fleet, 1,000 followers, 10 s, default integrator "
+                  f"({t_ours:.2f} s, final state {err(ours):.1e} relative of expm)",
+                  f"solve_ivp RK45 rtol 1e-6 on the same cascade as a sparse system ({t_ivp:.2f} s, "
+                  f"{err(theirs):.1e})", ratio, "×", "≤ 1/3 and ≤ 1e-6", ratio <= 1 / 3 and err(ours) <= 1e-6)
+
+
+@target
+def linear_10k(args) -> Result:
+    run, *_ = _linear_fleet(10_000, 10.0)
+    seconds = best_of(run, 1)
+    return Result("linear_10k", "linear fleet, 10⁴ followers (pinned ring), 10 s, default integrator", "absolute",
+                  seconds, "s", "≤ 20 s", seconds <= 20)
+
+
+@target
+def design_vs_are(args) -> Result:
+    """From-scratch LMI design of the paper's set against the two Riccati equations it reduces to."""
+    import scipy.linalg as sla
+
+    from uuvsynth.channel import A_0s, A_s, B_0s, C_s
+
+    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching.yaml")
+    uuvsynth.design(top)  # warm-up: cvxpy compiles its problems once per process
+    ours = statistics.median([best_of(lambda: uuvsynth.design(top), 1) for _ in range(5)])
+    lam, s = 0.5, top.design
+
+    def are():
+        sla.solve_continuous_are((A_s + s.alpha_o * np.eye(3)).T, C_s.T, s.gamma * np.eye(3), np.array([[1 / (2 * lam)]]))
+        sla.solve_continuous_are(A_0s + s.alpha_c * np.eye(2), B_0s, s.gamma * np.eye(2), np.array([[1 / (2 * lam)]]))
+
+    peer = statistics.median([best_of(are, 1) for _ in range(20)])
+    return Result("design_vs_are", f"design + certificate of configs/paper_switching.yaml in process ({ours * 1e3:.0f} ms)",
+                  f"solve_continuous_are for both Riccati equations ({peer * 1e3:.2f} ms)", ours / peer, "×",
+                  "≤ 100 ms absolute", ours <= 0.1)
+
+
+# --------------------------------------------------------------------------------------------------
 # Runner
 # --------------------------------------------------------------------------------------------------
 

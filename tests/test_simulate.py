@@ -164,3 +164,21 @@ def test_a_thousand_vehicles_use_sparse_H():
     s = VerifySettings(duration=0.05, dt=0.01, disturbance="paper")
     lin, non = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, (Run("linear", "deso"), Run("nonlinear", "baseline")), settings=s)
     assert lin.p.shape == (6, n, 5) and np.all(np.isfinite(non.p))
+
+
+@pytest.mark.parametrize("model", ["linear", "nonlinear"])
+def test_auto_step_agrees_with_fine_rk4(model):
+    """The default step (from the closed-loop spectrum) against RK4 at dt = 2e-4 over the paper's
+    switching scenario (3 s, both laws): metrics within 1e-3 relative (benchmarks/run.py checks the
+    whole 20 s run against dt = 1e-4)."""
+    top = load_topology(CONFIGS / "paper_switching.yaml")
+    d = design(top)
+    runs = (Run(model, "deso"), Run(model, "baseline"))
+    base = replace(top.verify, duration=3.0, record_dt=1e-2)
+    auto = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs, settings=replace(base, integrator="auto"))
+    fine = simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs,
+                         settings=replace(base, integrator="rk4", dt=5e-4))
+    for a, f in zip(auto, fine):
+        ma, mf = run_metrics(a), run_metrics(f)
+        for key in ("e_p", "e_v", "peak_u"):
+            assert getattr(ma, key) == pytest.approx(getattr(mf, key), rel=1e-3), key

@@ -18,7 +18,7 @@ import numpy as np
 from .channel import lift
 from .config import DesignSettings, Topology
 from .errors import InfeasibleError, SolverError
-from .periodic import DENSE_MONODROMY, Monodromy, dwell_map, union_size
+from .periodic import Monodromy, dense_fits, dwell_map
 from .recertify import Check, Deployed, certify_analysis, failed
 from .spectra import Analysis, analyze, check_assumptions
 from .synthesis import LmiResult, Synthesis, lmi_matrix, synthesize
@@ -153,7 +153,7 @@ def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str
                      for m in analysis.modes if any(not c.pinned for c in m.components)]
         sched = analysis.topology.schedule
         where = ""
-        if union_size(analysis.graphs, sched.sequence) <= DENSE_MONODROMY:
+        if dense_fits(analysis.graphs, sched.sequence):
             grid = np.linspace(0.02, max(4.0, 4 * max(sched.dwell)), DWELL_GRID)
             m = dwell_map(analysis, syn.L_s, syn.K_s, grid)
             stable = ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in m.stable) or f"none up to {grid[-1]:.3g} s"

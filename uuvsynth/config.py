@@ -283,7 +283,7 @@ def _mode_from_arrays(r: Reader, path: str, name: str, i, j, w, pins, followers:
         k = int(np.flatnonzero(same & (np.diff(w) != 0))[0])
         raise r.fail(path, f"link {followers[i[k]]}–{followers[j[k]]} is listed twice with weights {w[k]:g} and "
                            f"{w[k + 1]:g}; keep one")
-    keep = np.r_[True, ~same]
+    keep = np.r_[True, ~same][:i.size]  # the first of each run of repeats
     edges = tuple(zip(i[keep].tolist(), j[keep].tolist(), w[keep].tolist()))
     return Mode(name, edges, tuple(pins))
 

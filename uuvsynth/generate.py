@@ -8,7 +8,8 @@ A topology file may give, instead of ``edges``/``modes``::
       range: 12.0                  # random-geometric: acoustic range (m) ...
       box: [100, 100, 100]         # ... vehicles uniform in this box (m, 2 or 3 sides), seeded
       seed: 0
-      pins: {every: 100}           # or {nearest: 1000} (to the leader's start), or a list of followers
+      pins: {every: 100}           # or {nearest: 1000} (to the leader's start), or a list of followers;
+                                   # reach_all: true adds a pin in each component no pin reaches
       modes: {count: 4, dropout: 0.3, dwell: 0.5, order: cyclic}   # optional: a switching set
 
 or ``edges_file: links.csv`` (lines ``i,j[,weight]``, follower names or 1-based numbers; ``#``
@@ -24,6 +25,7 @@ This stage returns plain edge arrays; :mod:`uuvsynth.config` makes modes of them
 from __future__ import annotations
 
 from dataclasses import dataclass
+import os
 from pathlib import Path
 from typing import Any
 
@@ -84,8 +86,9 @@ def _base(r: Reader, g: dict, kind: str, n: int, rng: np.random.Generator):
     elif kind == "random-geometric":
         reach = r.number(g.get("range"), "generate.range", minimum=0.0)
         sides = r.sequence(g.get("box"), "generate.box")
-        box = r.vector(sides, "generate.box", length=3 if len(sides) not in (2, 3) else len(sides), minimum=0.0,
-                       what="side lengths [x, y] or [x, y, z] in m")
+        if len(sides) not in (2, 3):
+            raise r.fail("generate.box", f"expected 2 or 3 side lengths [x, y] or [x, y, z] in m, got {len(sides)}")
+        box = r.vector(sides, "generate.box", length=len(sides), minimum=0.0, what="side lengths in m")
         from scipy.spatial import cKDTree  # only for geometric graphs
 
         pos = rng.uniform(0.0, 1.0, size=(n, len(box))) * np.array(box)
@@ -114,19 +117,35 @@ def _base(r: Reader, g: dict, kind: str, n: int, rng: np.random.Generator):
     return lo.astype(np.int64), hi.astype(np.int64), None
 
 
-def _pins(r: Reader, node: Any, n: int, pos, leader_start, index: dict[str, int]) -> np.ndarray:
+def _pins(r: Reader, node: Any, n: int, pos, leader_start, index: dict[str, int], edges) -> np.ndarray:
     if isinstance(node, list):
         return np.array(sorted({r.follower(x, f"generate.pins[{k}]", index) for k, x in enumerate(node)}), dtype=int)
-    spec = r.mapping(node, "generate.pins", ("every", "nearest"))
-    if len(spec) != 1:
-        raise r.fail("generate.pins", "give one of 'every' or 'nearest', or a list of followers")
+    spec = r.mapping(node, "generate.pins", ("every", "nearest", "reach_all"))
+    rule = [key for key in ("every", "nearest") if key in spec]
+    if len(rule) > 1 or not (rule or spec.get("reach_all")):
+        raise r.fail("generate.pins", "give one of 'every' or 'nearest' (and/or 'reach_all: true'), or a list of followers")
+    reach_all = r.boolean(spec.get("reach_all", False), "generate.pins.reach_all")
+    dist = None if pos is None else np.linalg.norm(pos - np.asarray(leader_start[:pos.shape[1]]), axis=1)
     if "every" in spec:
-        return np.arange(0, n, r.integer(spec["every"], "generate.pins.every", minimum=1))
-    count = r.integer(spec["nearest"], "generate.pins.nearest", minimum=1)
-    if pos is None:
-        raise r.fail("generate.pins.nearest", "'nearest' needs vehicle positions: use it with graph: random-geometric")
-    dist = np.linalg.norm(pos - np.asarray(leader_start[:pos.shape[1]]), axis=1)
-    return np.sort(np.argsort(dist, kind="stable")[:min(count, n)])
+        pins = np.arange(0, n, r.integer(spec["every"], "generate.pins.every", minimum=1))
+    elif "nearest" in spec:
+        count = r.integer(spec["nearest"], "generate.pins.nearest", minimum=1)
+        if dist is None:
+            raise r.fail("generate.pins.nearest", "'nearest' needs vehicle positions: use it with graph: random-geometric")
+        pins = np.sort(np.argsort(dist, kind="stable")[:min(count, n)])
+    else:
+        pins = np.zeros(0, dtype=int)
+    if reach_all:  # one more pin in every component of the base graph that no pin reaches
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        i, j = edges
+        _, label = connected_components(coo_matrix((np.ones(i.size), (i, j)), shape=(n, n)), directed=False)
+        order = np.arange(n) if dist is None else np.argsort(dist, kind="stable")  # lowest index or nearest first
+        first = order[np.unique(label[order], return_index=True)[1]]  # each component's first node in that order
+        reached = np.unique(label[pins])
+        pins = np.union1d(pins, first[~np.isin(label[first], reached)])
+    return pins.astype(int)
 
 
 def generate(r: Reader, node: Any, n: int, index: dict[str, int], leader_start) -> Generated:
@@ -140,8 +159,9 @@ def generate(r: Reader, node: Any, n: int, index: dict[str, int], leader_start) 
     weight = r.number(g.get("weight", 1.0), "generate.weight", minimum=0.0)
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(0,)))
     i, j, pos = _base(r, g, kind, n, rng)
-    pins = _pins(r, g["pins"], n, pos, leader_start, index)
-    record = {"graph": kind, "seed": seed, **{k: g[k] for k in _PARAMS[kind] if k in g},
+    pins = _pins(r, g["pins"], n, pos, leader_start, index, (i, j))
+    # everything `generate:` needs to rebuild the graph (drop "links"), plus the link count
+    record = {"graph": kind, "seed": seed, **{k: g[k] for k in (*_PARAMS[kind], "weight") if k in g},
               "pins": g["pins"], "links": int(i.size)}
     w = np.full(i.size, weight)
     if "modes" not in g:
@@ -166,7 +186,7 @@ def read_edges_file(r: Reader, node: Any, source: str, index: dict[str, int]) ->
     """Edges of ``edges_file:`` (a CSV of ``i,j[,weight]``, relative to the topology file)."""
     if not isinstance(node, str) or not node:
         raise r.fail("edges_file", "expected the path of a CSV file of lines i,j[,weight]")
-    path = Path(node) if Path(node).is_absolute() else Path(source).parent / node
+    path = Path(os.path.normpath(Path(source).parent / node))  # an absolute node replaces the parent
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:

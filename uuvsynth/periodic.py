@@ -36,7 +36,9 @@ from .topology import Graph, blocks, union_graph
 JSR_PRODUCTS = 4096  # most products the all-orders bound of a random schedule may enumerate
 DENSE_MONODROMY = 200  # followers per union component: dense 3n × 3n transitions up to this many
 MODAL_LIMIT = 5000  # followers per mode component: eigh of its block for the modal transition
-ARNOLDI_TOL = 1e-10
+ARNOLDI_TOL = 1e-6  # relative accuracy of ρ by Arnoldi (the test asks ρ < 1 − ARNOLDI_MARGIN)
+ARNOLDI_MARGIN = 1e-4  # ... a hundred times the accuracy, so an inaccurate ρ near 1 is not certified
+ARNOLDI_BASIS = 60  # Krylov basis: Φ's leading eigenvalues cluster (one per near-λ_min mode)
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,11 @@ class Monodromy:
     rho_ctl: float
     period: float
     method: str = "dense"
+
+    @property
+    def limit(self) -> float:
+        """What ρ must stay below: 1, less a margin for Arnoldi's inexact ρ."""
+        return 1.0 if self.method == "dense" else 1.0 - ARNOLDI_MARGIN
 
     @property
     def rate_obs(self) -> float:
@@ -203,7 +210,7 @@ def _arnoldi_radius(steps: list[_Modal], size: int) -> float:
     op = LinearOperator((size, size), matvec=period, dtype=float)
     # k = 1: ARPACK keeps a complex pair together, and asking for more makes it converge the next
     # (often clustered) ones too — 30× the work on a 2000-follower set for the same ρ.
-    vals = eigs(op, k=1, which="LM", tol=ARNOLDI_TOL, return_eigenvectors=False,
+    vals = eigs(op, k=1, which="LM", tol=ARNOLDI_TOL, ncv=min(size - 1, ARNOLDI_BASIS), return_eigenvectors=False,
                 v0=np.random.default_rng(0).standard_normal(size))
     return float(np.max(np.abs(vals)))
 
@@ -252,14 +259,15 @@ def monodromy(analysis, L_s: np.ndarray, K_s: np.ndarray) -> Monodromy:
     return schedule_monodromy(analysis.graphs, analysis.topology.schedule, L_s, K_s)
 
 
-def union_size(graphs: tuple[Graph, ...], sequence) -> int:
-    """Followers in the largest component of the union over the sequence's modes."""
-    return max(c.size for c in _union_components(graphs, sequence))
+def dense_fits(graphs: tuple[Graph, ...], sequence) -> bool:
+    """Whether every component of the union over the sequence's modes is small enough for dense
+    transitions (``DENSE_MONODROMY`` followers)."""
+    return max(c.size for c in _union_components(graphs, sequence)) <= DENSE_MONODROMY
 
 
 def _require_dense(graphs: tuple[Graph, ...], sequence, what: str) -> None:
-    big = union_size(graphs, sequence)
-    if big > DENSE_MONODROMY:
+    if not dense_fits(graphs, sequence):
+        big = max(c.size for c in _union_components(graphs, sequence))
         raise TopologyError(f"{what} multiplies dense transition matrices and handles union components of up to "
                             f"{DENSE_MONODROMY} followers; this one has {big:,}")
 

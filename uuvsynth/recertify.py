@@ -194,7 +194,7 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
             if sched.order == "cyclic":
                 mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
                 for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
-                    checks.append(Check(f"monodromy rho_{name}", rho, 1.0, rho < 1.0,
+                    checks.append(Check(f"monodromy rho_{name}", rho, mono.limit, rho < mono.limit,
                                         f"one period {mono.period:g} s, rate {rate:.4g} 1/s, {mono.method}"))
             else:
                 b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)

@@ -6,12 +6,13 @@ eigenvalue (eigenvector 1 on the component). That zero is known from the graph, 
 as an exact ``0.0`` rather than as whatever rounding leaves of it; every other eigenvalue is positive.
 
 Scale. Components of up to ``SPECTRUM_LIMIT`` followers get their whole spectrum (dense
-``eigvalsh``, batched over components of equal size). Larger ones get their extremes only, by
-Lanczos (ARPACK ``eigsh``): ``λ_max`` directly and the smallest positive eigenvalue as the largest
-of ``s I − H^p`` (``s`` Gershgorin's bound), with the structural zero of an unpinned component
-projected out exactly (``x ↦ x − mean(x)·1``). The reported ``λ_min`` is a lower bound — the safe
-side for λ0: for a pinned component the Collatz–Wielandt bound of the Lanczos vector, which holds
-whether or not Lanczos converged (see :func:`extreme_eigenvalues`). ``analyze(..., full_spectrum=True)`` lists every eigenvalue of every component.
+``eigvalsh``, batched over components of equal size). Larger ones get their extremes only (see
+:func:`extreme_eigenvalues`): chains, rings and other thin graphs by one sparse factorisation
+(inverse iteration, shift-invert), wide ones (2-D and 3-D networks, random graphs) by Lanczos on
+``s I − H^p``; the structural zero of an unpinned component is projected out exactly
+(``x ↦ x − mean(x)·1``). The reported ``λ_min`` is a lower bound — the safe side for λ0: for a
+pinned component a Collatz–Wielandt bound, which holds whether or not an iteration converged.
+``analyze(..., full_spectrum=True)`` lists every eigenvalue of every component.
 """
 
 from __future__ import annotations
@@ -26,7 +27,12 @@ from .resources import check_dense_spectrum
 from .topology import Component, Graph, assumption_message, blocks, topology_graphs, union_graph
 
 SPECTRUM_LIMIT = 2000  # followers per component: up to this many, the whole spectrum (dense eigvalsh)
-LANCZOS_TOL = 1e-10  # relative accuracy asked of ARPACK for the extreme eigenvalues
+LANCZOS_TOL = 1e-10  # relative accuracy asked of ARPACK (and of the inverse-iteration bracket)
+LANCZOS_RESTARTS = 30  # ARPACK restarts for λ_max before falling back to Gershgorin's bound
+INVERSE_STEPS = 200  # inverse-iteration steps on the Collatz–Wielandt bracket
+ENVELOPE_LIMIT = 2e7  # RCM envelope entries (x 8 B) up to which a component is factorised ...
+ENVELOPE_FLOPS = 5e9  # ... and its factorisation work (Σ row width²)
+SHIFT = 1e-8  # relative shift that makes an unpinned L^p invertible
 BATCH_ENTRIES = 2**24  # matrix entries per batched eigvalsh (128 MB of float64)
 
 
@@ -181,8 +187,56 @@ def _dense_spectra(graph: Graph, comps: list[Component]) -> list[np.ndarray]:
     return [out[k] for k in range(len(comps))]
 
 
+def _envelope_factor(H):
+    """Sparse LU of ``H`` in reverse Cuthill–McKee order when its envelope is small, else None.
+
+    Without pivoting the factor's fill stays inside the envelope, so its memory and time are known
+    before factorising: chains and rings factor in O(n), 3-D networks do not and go to Lanczos.
+    """
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+    from scipy.sparse.linalg import splu
+
+    p = reverse_cuthill_mckee(H.tocsr(), symmetric_mode=True)
+    Hp = H.tocsr()[p][:, p]
+    width = np.arange(Hp.shape[0]) - np.minimum.reduceat(Hp.indices, Hp.indptr[:-1])
+    width = np.maximum(width, 0).astype(float)
+    if width.sum() > ENVELOPE_LIMIT or (width**2).sum() > ENVELOPE_FLOPS:
+        return None
+    lu = splu(Hp.tocsc(), permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+    inverse = np.empty_like(p)
+    inverse[p] = np.arange(p.size)
+    return lambda x: lu.solve(np.ascontiguousarray(x[p]))[inverse]
+
+
+def _highest(H) -> float:
+    """``λ_max`` by Lanczos, or Gershgorin's bound ``max 2 H_ii`` when Lanczos is slow (clustered
+    tops of long chains); used for reporting only — certificates use the bound itself."""
+    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+    try:
+        return float(eigsh(H, k=1, which="LA", tol=1e-8, maxiter=LANCZOS_RESTARTS, return_eigenvectors=False)[0])
+    except ArpackNoConvergence:
+        return float(np.max(2 * H.diagonal()))
+
+
+def _pinned_lowest(H, solve) -> float:
+    """Collatz–Wielandt bracket of ``λ_min`` under inverse iteration from ``1``: ``H^{-1}`` of an
+    irreducible nonsingular M-matrix is entrywise positive, so every iterate is a positive vector
+    and ``min_i (Hx)_i/x_i ≤ λ_min ≤ max_i (Hx)_i/x_i`` at every step; stop when they meet."""
+    x = np.ones(H.shape[0])
+    low = 0.0
+    for _ in range(INVERSE_STEPS):
+        y = solve(x)
+        ratio = x / y  # (H y)_i / y_i
+        low, high = max(low, float(ratio.min())), float(ratio.max())
+        if high - low <= LANCZOS_TOL * high:
+            break
+        x = y / np.linalg.norm(y)
+    return low
+
+
 def extreme_eigenvalues(H, pinned: bool) -> tuple[float, float]:
-    """Smallest positive and largest eigenvalue of one component's sparse block, by Lanczos.
+    """Smallest positive and largest eigenvalue of one component's sparse block.
 
     Parameters
     ----------
@@ -196,32 +250,54 @@ def extreme_eigenvalues(H, pinned: bool) -> tuple[float, float]:
     lambda_min, lambda_max : float
         ``lambda_min`` is a lower bound. Pinned, ``H^p`` is an irreducible nonsingular M-matrix
         whose smallest eigenvector is positive, and for any ``x > 0`` the Collatz–Wielandt bound
-        ``min_i (H x)_i / x_i ≤ λ_min`` holds whether or not Lanczos converged; with the Lanczos
-        vector it is within ~1e-5 relative of the Ritz value (which is an upper bound). Unpinned,
-        the Ritz value less its residual norm (a bound on the eigenvalue Lanczos found).
+        ``min_i (H x)_i / x_i ≤ λ_min`` holds whether or not an iteration converged. Unpinned, the
+        Ritz value less its residual norm. ``lambda_max`` is Lanczos' (or Gershgorin's bound).
+
+    Notes
+    -----
+    Components whose reverse Cuthill–McKee envelope is small (chains, rings, thin strips) are
+    factorised once: pinned, inverse iteration on the Collatz–Wielandt bracket; unpinned,
+    shift-invert Lanczos with the ones vector projected out. Their low spectrum is too clustered
+    for plain Lanczos (a 10,000-ring needs ~10⁵ iterations). The others (2-D and 3-D networks,
+    random graphs) use Lanczos on ``s I − H^p`` (``s`` Gershgorin's bound) and, pinned, the
+    Collatz–Wielandt bound of the Ritz vector.
     """
     from scipy.sparse.linalg import LinearOperator, eigsh
 
     n = H.shape[0]
     s = float(np.max(2 * H.diagonal()))  # Gershgorin: spec(H) ⊂ [0, max 2 H_ii] (H_ii ≥ Σ|offdiag|)
-    top = float(eigsh(H, k=1, which="LA", tol=LANCZOS_TOL, return_eigenvectors=False)[0])
+    top = _highest(H)
+    shift = 0.0 if pinned else SHIFT * s  # H^p + shift·I is nonsingular
+    solve = _envelope_factor(H + shift * _identity(n)) if n > 1 else None
+    if solve is not None and pinned:
+        return _pinned_lowest(H, solve), top
 
-    def flipped(x):
+    def deflate(x):
         x = np.ravel(x)
-        if not pinned:
-            x = x - x.mean()
-        return s * x - H @ x
+        return x if pinned else x - x.mean()
 
-    theta, v = eigsh(LinearOperator((n, n), matvec=flipped, dtype=float), k=1, which="LA", tol=LANCZOS_TOL)
+    if solve is not None:  # the largest of P (H + shift I)^{-1} P is 1/(λ_min + shift)
+        theta, v = eigsh(LinearOperator((n, n), matvec=lambda x: deflate(solve(deflate(x))), dtype=float),
+                         k=1, which="LA", tol=LANCZOS_TOL)
+        lam = 1.0 / float(theta[0]) - shift
+    else:
+        theta, v = eigsh(LinearOperator((n, n), matvec=lambda x: s * deflate(x) - H @ deflate(x), dtype=float),
+                         k=1, which="LA", tol=LANCZOS_TOL)
+        lam = s - float(theta[0])
     v = v[:, 0]
     if pinned:
         x = np.abs(v)
         if x.min() > 0:
             return float(np.min((H @ x) / x)), top
-    v = v - (0.0 if pinned else v.mean())
+    v = deflate(v)
     v /= np.linalg.norm(v)
-    lam = s - float(theta[0])
     return max(lam - float(np.linalg.norm(H @ v - lam * v)), 0.0), top
+
+
+def _identity(n: int):
+    from scipy.sparse import identity
+
+    return identity(n, format="csr")
 
 
 def mode_spectrum(graph: Graph, names: tuple[str, ...], full: bool = False) -> ModeSpectrum:
@@ -269,12 +345,7 @@ def largest_eigenvalue(graph: Graph) -> float:
     above by Gershgorin's ``max_i (2 d_i + b_i)`` should it not converge)."""
     if graph.dense:
         return float(np.linalg.eigvalsh(graph.H)[-1]) if graph.n else 0.0
-    from scipy.sparse.linalg import ArpackNoConvergence, eigsh
-
-    try:
-        return float(eigsh(graph.H, k=1, which="LA", tol=1e-8, return_eigenvectors=False)[0])
-    except ArpackNoConvergence:
-        return float(np.max(2 * graph.degree + graph.b))
+    return _highest(graph.H)
 
 
 def _assumption(topology: Topology, graphs: tuple[Graph, ...], modes: tuple[ModeSpectrum, ...]) -> AssumptionCheck:

@@ -1,0 +1,4 @@
+# expect: edges_file
+followers: [F1, F2, F3]
+edges_file: ../data/edges/bad_weight.csv
+leader: [F1]

@@ -1,0 +1,3 @@
+# expect: generate
+followers: 10
+generate: {graph: ring}

@@ -1,0 +1,3 @@
+# expect: generate.pins.nearest
+followers: 10
+generate: {graph: ring, pins: {nearest: 2}}

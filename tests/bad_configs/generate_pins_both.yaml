@@ -1,0 +1,3 @@
+# expect: generate.pins
+followers: 10
+generate: {graph: ring, pins: {every: 2, nearest: 2}}

@@ -1,0 +1,3 @@
+# expect: generate.pins[1]
+followers: 10
+generate: {graph: ring, pins: [1, 11]}

@@ -1,0 +1,3 @@
+# expect: generate.graph
+followers: 10
+generate: {graph: torus, pins: {every: 2}}
