@@ -228,7 +228,7 @@ def design_rgg_100k(args) -> Result:
     peer = _dense_peer(3000)
     return Result("design_rgg_100k", f"`uuvsynth design examples/scale/acoustic_100k.yaml` (10⁵ followers, "
                   f"mean degree ≈ 8, 1 % pinned), peak {gb:.2f} GB", f"dense eigvalsh at 3,000 nodes: {peer:.1f} s "
-                  f"(× (10⁵/3000)³ ≈ {peer * (1e5 / 3000) ** 3 / 86400:.0f} days at 10⁵)", seconds, "s",
+                  f"(× (10⁵/3000)³ ≈ {peer * (1e5 / 3000) ** 3 / 3600:.0f} h at 10⁵)", seconds, "s",
                   "≤ 15 s, ≤ 2 GB", seconds <= 15 and gb <= 2)
 
 
@@ -366,6 +366,50 @@ def design_vs_are(args) -> Result:
     return Result("design_vs_are", f"design + certificate of configs/paper_switching.yaml in process ({ours * 1e3:.0f} ms)",
                   f"solve_continuous_are for both Riccati equations ({peer * 1e3:.2f} ms)", ours / peer, "×",
                   "≤ 100 ms absolute", ours <= 0.1)
+
+
+# --------------------------------------------------------------------------------------------------
+# Issue 9: sweeps on Dask
+# --------------------------------------------------------------------------------------------------
+
+
+@target
+def sweep_dask(args) -> Result:
+    """A 16-point sweep (each point ≈ 1–2 s: design + 2 Monte-Carlo runs) in this process, on a
+    1-worker and on a 2-worker local Dask cluster; cluster start-up is counted."""
+    import tempfile
+
+    import yaml
+
+    from uuvsynth.sweep import load_sweep, run_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        doc = yaml.safe_load((ROOT / "configs" / "paper_fixed.yaml").read_text())
+        doc["verify"] = {"model": "linear", "baseline": False, "duration": 20.0, "sensing": {"rate": 20}}
+        (Path(tmp) / "top.yaml").write_text(yaml.safe_dump(doc))
+        (Path(tmp) / "s.yaml").write_text("topology: top.yaml\nruns: 2\ngrid:\n  design.observer_decay: [0.5, 1, 2, 4]\n"
+                                           "  verify.sensing.noise: [0.0, 0.01, 0.02, 0.05]\n")
+        s = load_sweep(Path(tmp) / "s.yaml")
+        timed = {}
+        for label, workers in (("in-process", 1), ("dask-1", None), ("dask-2", 2)):
+            out = Path(tmp) / label
+            t = time.perf_counter()
+            if label == "dask-1":  # a one-worker cluster: the overhead of Dask alone
+                from uuvsynth.sweep import Executor, _client
+
+                rows: dict = {}
+                ex = Executor(workers=1)
+                ex.client = _client(1, None)
+                with ex:
+                    ex.run([(s.document, s.topology, p, s.runs) for p in s.points], rows.__setitem__)
+            else:
+                run_sweep(s, out, workers=workers)
+            timed[label] = time.perf_counter() - t
+    overhead = timed["dask-1"] / timed["in-process"] - 1
+    ratio = timed["dask-2"] / timed["in-process"]
+    return Result("sweep_dask", f"16-point sweep on 2 workers ({timed['dask-2']:.1f} s); Dask overhead on one "
+                  f"worker {100 * overhead:+.1f} % ({timed['dask-1']:.1f} s)", f"--workers 1, in process "
+                  f"({timed['in-process']:.1f} s)", ratio, "×", "≤ 0.6×, overhead ≤ 5 %", ratio <= 0.6 and overhead <= 0.05)
 
 
 # --------------------------------------------------------------------------------------------------

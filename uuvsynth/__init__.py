@@ -42,6 +42,9 @@ _EXPORTS = {
     "channel": ("Gains",),
     "synthesis": ("Synthesis", "synthesize"),
     "verification": ("Verification", "verify"),
+    "montecarlo": ("MonteCarlo", "monte_carlo"),
+    "sweep": ("Sweep", "load_sweep", "run_sweep"),
+    "tune": ("Tuning", "tune"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 

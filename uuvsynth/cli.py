@@ -361,6 +361,7 @@ Examples:
 @click.option("--record-dt", type=float, help="Interval of the records the metrics and figures use (s).")
 @click.option("--seed", type=int, help="Seed of the initial positions, noise, packet loss and random-order schedules.")
 @click.option("--uncertainty", type=float, help="True C, D, g of the vehicle = factor × nominal.")
+@click.option("--runs", type=int, help="Seeded realisations (Monte-Carlo): seeds S, S+1, …; overrides verify.runs.")
 @click.option("--sensing-rate", type=float, help="Relative-position sampling rate (Hz); overrides verify.sensing.rate.")
 @click.option("--noise", type=float, help="1σ noise of each relative-position measurement on x, y, z (m).")
 @click.option("--delay", type=float, help="Transit time of the neighbours' estimates (s).")
@@ -372,8 +373,8 @@ Examples:
 @click.option("--save", type=click.Path(dir_okay=False), help="Write every trajectory to this NPZ file.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @_guarded
-def verify(topology, gains_path, model, duration, dt, integrator, record_dt, seed, uncertainty, sensing_rate, noise,
-           delay, loss, actuators, no_baseline, plots_dir, save, as_json):
+def verify(topology, gains_path, model, duration, dt, integrator, record_dt, seed, uncertainty, runs, sensing_rate,
+           noise, delay, loss, actuators, no_baseline, plots_dir, save, as_json):
     """Simulate the fleet in closed loop and check the metrics against the thresholds.
 
     Impairments (sampled noisy sensing, delayed lossy comms, actuator limits) come from the file's
@@ -392,7 +393,7 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
 
     top = load_topology(topology)
     settings = override_verify(top.verify, model=model, duration=duration, dt=dt, integrator=integrator,
-                               record_dt=record_dt, seed=seed,
+                               record_dt=record_dt, seed=seed, runs=runs,
                                uncertainty=uncertainty, baseline=False if no_baseline else None,
                                sensing_rate=sensing_rate, noise=noise, delay=delay, loss=loss, actuators=actuators)
     analysis = run_analyze(top)
@@ -413,9 +414,24 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
         from .plots import require_matplotlib  # only with --plots: matplotlib is an optional extra
 
         require_matplotlib()  # fail on a missing matplotlib before a long simulation, not after
+    mc = None
+    if settings.runs > 1:
+        from dataclasses import replace
+
+        from .montecarlo import monte_carlo
+
+        if plots_dir or save:
+            raise ConfigError("--plots and --save record one run: replay a seed with --seed S --runs 1")
+        bar = _ProgressBar(f"{settings.runs} runs")
+        try:
+            mc = monte_carlo(top, gains, settings, graphs=analysis.graphs, progress=bar)
+        finally:
+            bar.close()
+        settings = replace(settings, seed=mc.worst.seed)  # the table below is the worst run's
     bar = _ProgressBar("simulating")
     try:
-        v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar, record=bool(plots_dir or save))
+        v = run_verify(top, gains, settings.realisation(settings.seed), graphs=analysis.graphs, progress=bar,
+                       record=bool(plots_dir or save))
     finally:
         bar.close()
     if save:
@@ -429,8 +445,111 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
             m = dwell_map(analysis, gains.L_s, gains.K_s, np.linspace(0.02, hi, 200))
         paths = write_plots(v, top, plots_dir, m)
         click.echo(f"wrote {len(paths)} figures to {plots_dir}", err=True)
+    if mc is not None:
+        if as_json:
+            _echo_json({**verify_report.verification_document(v, source, certified),
+                        "monte_carlo": verify_report.monte_carlo_document(mc)})
+        else:
+            text = verify_report.verification_text(v, top, source, certified).splitlines()
+            click.echo("\n".join(text[:2] + verify_report.monte_carlo_text(mc) + [f"  worst run (seed {v.settings.seed}):"]
+                                 + text[2:-1] + ["PASSED" if mc.exit_code == 0 else "FAILED"]))
+        return mc.exit_code
     if as_json:
         _echo_json(verify_report.verification_document(v, source, certified))
     else:
         click.echo(verify_report.verification_text(v, top, source, certified))
     return v.exit_code
+
+
+def _check_workers(workers: int | None) -> None:
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers: must be >= 1, got {workers}")
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth sweep examples/sweeps/noise_vs_decay.yaml -o noise_vs_decay/      # local cluster, a worker per core
+  uuvsynth sweep examples/sweeps/noise_vs_decay.yaml --workers 1              # in this process, no Dask
+  uuvsynth sweep study.yaml --scheduler tcp://10.0.0.5:8786                   # an existing Dask cluster""")
+@click.argument("sweep_file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False),
+              help="Directory for results.csv, results.json, heatmap.png and the store (default: <sweep>-results).")
+@click.option("--scheduler", help="Address of a running Dask scheduler (tcp://HOST:PORT).")
+@click.option("--workers", type=int, help="Local worker processes (default: one per core); 1 runs in this process.")
+@_guarded
+def sweep(sweep_file, out_dir, scheduler, workers):
+    """Design, certify and Monte-Carlo verify every point of a sweep file (resumable)."""
+    from .output import dumps, write_atomic
+    from .sweep import load_sweep, run_sweep
+    from .sweep_report import results_csv, results_document, results_text, write_heatmap
+
+    _check_workers(workers)
+    s = load_sweep(sweep_file)
+    out = Path(out_dir or f"{Path(sweep_file).stem}-results")
+    bar = _ProgressBar(f"{len(s.points)} points")
+    try:
+        result = run_sweep(s, out, workers=workers, scheduler=scheduler, progress=bar)
+    finally:
+        bar.close()
+    write_atomic(out / "results.csv", results_csv(result))
+    write_atomic(out / "results.json", dumps(results_document(result)))
+    try:
+        write_heatmap(result, out / "heatmap.png")
+        figure = ", heatmap.png"
+    except ConfigError:  # no matplotlib: the table is the result, the figure is optional
+        figure = " (no heat map: pip install 'uuvsynth[plot]')"
+    click.echo(results_text(result))
+    click.echo(f"wrote results.csv, results.json{figure} to {out}", err=True)
+    return 0
+
+
+@main.command(epilog="""\b
+Examples:
+  uuvsynth tune configs/paper_switching_realistic.yaml --runs 8 --budget 24 -o tuned.gains.yaml
+  uuvsynth tune configs/paper_switching.yaml --workers 1 --budget 6""")
+@click.argument("topology", type=click.Path(dir_okay=False))
+@click.option("--runs", type=int, help="Monte-Carlo realisations per candidate (default: verify.runs, at least 8).")
+@click.option("--budget", type=int, default=None, help="Candidates to evaluate at most (default 24).")
+@click.option("-o", "--output", "out", type=click.Path(dir_okay=False),
+              help="Gains file of the best design (default: <topology>.tuned.gains.yaml).")
+@click.option("--scheduler", help="Address of a running Dask scheduler (tcp://HOST:PORT).")
+@click.option("--workers", type=int, help="Local worker processes (default: one per core); 1 runs in this process.")
+@_guarded
+def tune(topology, runs, budget, out, scheduler, workers):
+    """Search decay rates and γ for the certified design with the smallest p95 of e_p."""
+    from .certificate import design as run_design
+    from .config import parse_topology
+    from .errors import InfeasibleError
+    from .output import dumps, write_atomic
+    from .report import gains_document
+    from .sweep import Executor, apply
+    from .sweep_report import tuning_document, tuning_text
+    from .tune import DEFAULT_BUDGET
+    from .tune import tune as run_tune
+    from .yamlio import read_yaml
+
+    _check_workers(workers)
+    for name, value in (("--runs", runs), ("--budget", budget)):
+        if value is not None and value < 1:
+            raise ConfigError(f"{name}: must be >= 1, got {value}")
+    top = load_topology(topology)
+    doc, _ = read_yaml(topology)
+    runs = runs or max(8, top.verify.runs)
+    budget = budget or DEFAULT_BUDGET
+    bar = _ProgressBar(f"tuning ({budget} candidates × {runs} runs)")
+    try:
+        with Executor(workers, scheduler) as ex:
+            t = run_tune(doc, topology, runs, budget, start=(top.design.alpha_o, top.design.alpha_c, top.design.gamma),
+                         executor=ex, progress=bar)
+    finally:
+        bar.close()
+    if t.best is None:
+        raise InfeasibleError(f"{topology}: none of the {len(t.candidates)} candidates is certified with runs that "
+                              "hold; widen the search (--budget) or relax verify.thresholds")
+    best = parse_topology(apply(doc, t.best.point), topology, sha256=top.sha256)
+    gains = {**gains_document(run_design(best)), "search": tuning_document(t)}
+    path = out or f"{Path(topology).with_suffix('')}.tuned.gains.yaml"
+    write_atomic(path, dumps(gains, path))
+    click.echo(tuning_text(t, topology))
+    click.echo(f"best design written to {path}", err=True)
+    return 0

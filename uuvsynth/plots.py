@@ -37,7 +37,7 @@ def require_matplotlib():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     write_atomic(path, buf.getvalue())
@@ -167,7 +167,7 @@ def write_plots(v: Verification, topology: Topology, directory: str | Path, dwel
     if dwell_map is not None:
         figures.append(("dwell_map.png", _dwell(plt, dwell_map, topology)))
     for name, fig in figures:
-        written.append(_save(fig, out / name))
+        written.append(save_figure(fig, out / name))
         plt.close(fig)
     return written
 

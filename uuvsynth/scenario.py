@@ -23,6 +23,7 @@ DISTURBANCE_KINDS = ("constant", "step", "sinusoid")
 ACTUATOR_PRESETS = ("remus100",)
 DESO_INPUTS = ("applied", "commanded")
 _TAU_ORDER = "[X, Y, Z, M, N]"
+UNCERTAINTY_STREAM = 3  # spawn key of the uncertainty draw (0 initial state, 1 noise, 2 loss)
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,9 @@ class VerifySettings:
     seed: int = 0
     baseline: bool = True
     disturbance: str | tuple[DisturbanceTerm, ...] = "paper"
-    uncertainty: float = 1.0
+    uncertainty: float | tuple[float, float] = 1.0  # or [low, high]: drawn uniformly per realisation
+    runs: int = 1  # seeded realisations (Monte-Carlo verify)
+    min_pass_rate: float = 1.0  # share of the runs that must pass
     thresholds: Thresholds = field(default_factory=Thresholds)
     leader: LeaderSettings = field(default_factory=LeaderSettings)
     start: StartSettings = field(default_factory=StartSettings)
@@ -176,6 +179,17 @@ class VerifySettings:
     def idealised(self) -> bool:
         """No impairment: continuous noise-free sensing, instant comms, unlimited actuators."""
         return self.sensing.ideal and self.comms.ideal and self.actuators.ideal
+
+    def realisation(self, seed: int) -> "VerifySettings":
+        """The settings of the realisation ``seed``: that seed, and a plant uncertainty drawn
+        uniformly from ``[low, high]`` on its own stream when a range is given."""
+        u = self.uncertainty
+        if isinstance(u, tuple):
+            import numpy as np
+
+            rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(UNCERTAINTY_STREAM,)))
+            u = float(rng.uniform(u[0], u[1]))
+        return replace(self, seed=seed, uncertainty=u)
 
 
 def _names(cls) -> tuple[str, ...]:
@@ -300,6 +314,16 @@ def _thresholds(r: Reader, node: Any) -> Thresholds:
     return Thresholds(**values)
 
 
+def _uncertainty(r: Reader, node: Any) -> float | tuple[float, float]:
+    path = "verify.uncertainty"
+    if isinstance(node, (list, tuple)):
+        low, high = r.vector(node, path, length=2, minimum=0.0, what="[low, high] (factors of the nominal C, D, g)")
+        if low > high:
+            raise r.fail(path, f"range [{low:g}, {high:g}] has low > high")
+        return (low, high)
+    return r.number(node, path, minimum=0.0)
+
+
 def parse_verify(r: Reader, node: Any, followers: dict[str, int]) -> VerifySettings:
     """Validate the ``verify:`` mapping (keys not given keep their defaults)."""
     v = r.mapping(node, "verify", _names(VerifySettings))
@@ -314,7 +338,10 @@ def parse_verify(r: Reader, node: Any, followers: dict[str, int]) -> VerifySetti
         seed=seed,
         baseline=r.boolean(v.get("baseline", base.baseline), "verify.baseline"),
         disturbance=_disturbance(r, v.get("disturbance", base.disturbance), followers),
-        uncertainty=r.number(v.get("uncertainty", base.uncertainty), "verify.uncertainty", minimum=0.0),
+        uncertainty=_uncertainty(r, v.get("uncertainty", base.uncertainty)),
+        runs=r.integer(v.get("runs", base.runs), "verify.runs", minimum=1),
+        min_pass_rate=r.number(v.get("min_pass_rate", base.min_pass_rate), "verify.min_pass_rate", minimum=0.0,
+                               strict=False, maximum=1.0),
         thresholds=_thresholds(r, v.get("thresholds", {})),
         leader=_leader(r, v.get("leader", {})),
         start=_start(r, v.get("start", {})),
@@ -344,7 +371,7 @@ def check_verify(r: Reader, v: VerifySettings) -> VerifySettings:
 _OPTIONS = {
     "model": (None, "model"), "duration": (None, "duration"), "dt": (None, "dt"), "seed": (None, "seed"),
     "integrator": (None, "integrator"), "record_dt": (None, "record_dt"),
-    "baseline": (None, "baseline"), "uncertainty": (None, "uncertainty"),
+    "baseline": (None, "baseline"), "uncertainty": (None, "uncertainty"), "runs": (None, "runs"),
     "sensing_rate": ("sensing", "rate"), "noise": ("sensing", "noise"),
     "delay": ("comms", "delay"), "loss": ("comms", "loss"),
 }
@@ -355,7 +382,7 @@ def override_verify(settings: VerifySettings, source: str = "command line", *, a
     """Replace fields of a :class:`VerifySettings` from command-line options, validated like the file.
 
     ``values`` are ``model``, ``duration``, ``dt``, ``integrator``, ``record_dt``, ``seed``,
-    ``baseline``, ``uncertainty``, ``sensing_rate``, ``noise``, ``delay``, ``loss``; ``actuators`` is ``remus100`` or ``none``
+    ``baseline``, ``uncertainty``, ``runs``, ``sensing_rate``, ``noise``, ``delay``, ``loss``; ``actuators`` is ``remus100`` or ``none``
     (no limits). ``None`` values are ignored, so options that were not given keep the file's
     values. Errors name the option (``--noise: must be >= 0, got -1.0``).
     """

@@ -182,6 +182,8 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
         A run broke down (exit 4).
     """
     s = settings or topology.verify
+    if isinstance(s.uncertainty, tuple):  # a range: this seed's draw
+        s = s.realisation(s.seed)
     models = ("linear", "nonlinear") if s.model == "both" else (s.model,)
     laws = ("deso", "baseline") if s.baseline else ("deso",)
     runs = tuple(Run(m, law) for m in models for law in laws)

@@ -165,3 +165,30 @@ def trajectories_npz(v: Verification, topology: Topology) -> bytes:
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     return buf.getvalue()
+
+
+def monte_carlo_document(mc) -> dict:
+    """The ``monte_carlo`` section of ``verify --json`` (and of a sweep row)."""
+    return plain({
+        "runs": mc.runs, "passed": mc.passed, "pass_rate": mc.pass_rate, "ci95": list(mc.ci95),
+        "min_pass_rate": mc.min_pass_rate, "quantiles": mc.quantiles(), "worst_seed": mc.worst.seed,
+        "peak_force": mc.peak_force, "evidence": mc.evidence,
+        "realisations": [{"seed": o.seed, "passed": o.passed, "e_p": o.e_p, "e_v": o.e_v, "e_d": o.e_d,
+                          "uncertainty": o.uncertainty, "failures": list(o.failures)} for o in mc.outcomes],
+    })
+
+
+def monte_carlo_text(mc) -> list[str]:
+    """Lines of the Monte-Carlo summary (before the worst run's table)."""
+    lo, hi = mc.ci95
+    q = mc.quantiles()
+    lines = [f"  monte carlo: {mc.passed}/{mc.runs} runs passed, pass rate {100 * mc.pass_rate:.1f} % "
+             f"(95 % Wilson interval {100 * lo:.1f}–{100 * hi:.1f} %), required ≥ {100 * mc.min_pass_rate:g} %",
+             f"  evidence: {mc.evidence}",
+             f"  {'':12s}{'median':>11s}{'p95':>11s}{'max':>11s}"]
+    for key in q:
+        lines.append(f"  {key:12s}" + "".join(f"{_fmt(q[key][s]):>11s}" for s in ("median", "p95", "max")))
+    w = mc.worst
+    lines.append(f"  worst run: seed {w.seed} (e_p {_fmt(w.e_p)} m{', failed' if not w.passed else ''}); "
+                 f"replay it with --seed {w.seed} --runs 1")
+    return lines

@@ -1,0 +1,189 @@
+"""Monte-Carlo verify, sweeps and tune: statistics, seeds, exit codes, resumable stores, workers."""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from conftest import CONFIGS
+from uuvsynth.certificate import design
+from uuvsynth.cli import main
+from uuvsynth.config import load_topology, parse_topology
+from uuvsynth.montecarlo import MonteCarlo, RunOutcome, monte_carlo, run_once, wilson
+from uuvsynth.simulation import InitialState, mode_signal
+from uuvsynth.sweep import evaluate, load_sweep, run_sweep
+from uuvsynth.sweep_report import results_csv
+
+# A quick scenario: the paper's fixed fleet on the double integrator for 3 s.
+QUICK = {"model": "linear", "baseline": False, "duration": 3.0, "record_dt": 0.05}
+
+
+def quick(path=CONFIGS / "paper_fixed.yaml", **verify):
+    doc = yaml.safe_load(Path(path).read_text())
+    doc["verify"] = {**doc.get("verify", {}), **QUICK, **verify}
+    return doc
+
+
+@pytest.mark.parametrize("k, n, low, high", [
+    # Published values (Newcombe 1998, Table I; Brown, Cai & DasGupta 2001): 95 % Wilson intervals
+    (0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (5, 10, 0.2366, 0.7634), (81, 263, 0.2553, 0.3662),
+])
+def test_wilson_interval_known_values(k, n, low, high):
+    lo, hi = wilson(k, n)
+    assert lo == pytest.approx(low, abs=5e-5) and hi == pytest.approx(high, abs=5e-5)
+
+
+def test_exit_code_follows_min_pass_rate():
+    outcome = lambda seed, ok: RunOutcome(seed, ok, 0.1, 0.1, 0.1, None, 1.0, ())  # noqa: E731
+    runs = tuple(outcome(s, s % 4 != 0) for s in range(8))  # 6 of 8 pass
+    assert MonteCarlo(runs, 0.75, "").exit_code == 0
+    assert MonteCarlo(runs, 0.76, "").exit_code == 1
+    assert MonteCarlo(runs, 1.0, "").worst.seed in (0, 4)  # a failed run, not a passing one
+
+
+def test_cli_runs_exit_code_and_json(tmp_path):
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump(quick(thresholds={"e_p": 1e-9})))  # every run fails
+    fails = CliRunner().invoke(main, ["verify", str(path), "--runs", "3", "--json"])
+    assert fails.exit_code == 1, fails.output
+    doc = yaml.safe_load(fails.stdout)["monte_carlo"]
+    assert doc["runs"] == 3 and doc["passed"] == 0 and doc["ci95"] == pytest.approx(list(wilson(0, 3)))
+    assert [r["seed"] for r in doc["realisations"]] == [0, 1, 2]
+    path.write_text(yaml.safe_dump(quick(thresholds={"e_p": 1e-9}, min_pass_rate=0.0)))
+    assert CliRunner().invoke(main, ["verify", str(path), "--runs", "3"]).exit_code == 0
+    bad = CliRunner().invoke(main, ["verify", str(path), "--runs", "0"])
+    assert bad.exit_code == 2 and "--runs" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_realisation_k_is_seed_s_plus_k_and_replays_exactly():
+    top = parse_topology(quick(seed=7, sensing={"rate": 20, "noise": 0.02}), "q.yaml")
+    gains = design(top).synthesis.gains
+    mc = monte_carlo(top, gains, runs=3)
+    assert [o.seed for o in mc.outcomes] == [7, 8, 9]
+    again = run_once(top, gains, replace(top.verify, seed=8), 8)
+    assert again == mc.outcomes[1]
+    assert len({o.e_p for o in mc.outcomes}) == 3  # different noise, different errors
+
+
+def test_uncertainty_range_is_drawn_per_run_on_its_own_stream():
+    s = parse_topology(quick(uncertainty=[0.5, 1.5]), "q.yaml").verify
+    draws = [s.realisation(k).uncertainty for k in range(200)]
+    assert all(0.5 <= u <= 1.5 for u in draws) and len(set(draws)) == 200
+    assert abs(np.mean(draws) - 1.0) < 4 * (1 / np.sqrt(12)) / np.sqrt(200)  # 4 sd of the uniform mean
+    # the draw does not consume the initial-state stream
+    assert np.array_equal(InitialState.default(4, 3).p, InitialState.default(4, 3).p)
+    low, high = (parse_topology(quick(uncertainty=u), "q.yaml") for u in ([0.5, 1.5], 1.0))
+    assert low.verify.realisation(3).seed == 3
+
+
+def test_random_order_runs_see_different_orders():
+    top = load_topology(CONFIGS / "relay_switching.yaml")
+    random = replace(top, schedule=replace(top.schedule, order="random"))
+    signals = {mode_signal(random, 20_000, 1e-3, seed).tobytes() for seed in range(5)}
+    assert len(signals) == 5
+    gains = design(random).synthesis.gains
+    mc = monte_carlo(random, gains, replace(random.verify, **QUICK), runs=2)
+    assert "statistical evidence over 2 realisations" in mc.evidence
+
+
+# --------------------------------------------------------------------------------------------------
+# Sweeps
+# --------------------------------------------------------------------------------------------------
+
+
+def write_sweep(tmp_path, body: str) -> Path:
+    top = tmp_path / "top.yaml"
+    top.write_text(yaml.safe_dump(quick()))
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"schema: uuvsynth/sweep/1\ntopology: top.yaml\n{body}")
+    return path
+
+
+GRID = "runs: 2\ngrid:\n  design.observer_decay: [1.0, 2.0]\n  verify.sensing.noise: [0.0, 0.02]\nset: {verify.sensing.rate: 20}\n"
+
+
+@pytest.mark.parametrize("body, where", [
+    ("grid: {design.observr_decay: [1, 2]}\n", "grid.design.observr_decay: unknown key 'design.observr_decay'; did you mean 'design.observer_decay'"),
+    ("grid: {}\n", "grid: empty"),
+    ("grid: {design.gamma: []}\n", "grid.design.gamma: expected a non-empty list"),
+    ("grid: {design.gamma: [1, fast]}\n", "grid.design.gamma[1]: the topology file rejects it"),
+    ("grid: {verify.comms.loss: [1.5]}\n", "grid.verify.comms.loss[0]"),
+    ("runs: 0\ngrid: {design.gamma: [1]}\n", "runs"),
+    ("grdi: {design.gamma: [1]}\n", "did you mean 'grid'"),
+    ("random: {count: 3, axes: {design.gamma: [2, 1]}}\n", "random.axes.design.gamma: need low < high"),
+])
+def test_bad_sweep_files_exit_2_in_one_line(tmp_path, body, where):
+    path = write_sweep(tmp_path, body)
+    result = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1"])
+    assert result.exit_code == 2, result.output
+    err = result.stderr.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err and where in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_point_failing_design_is_a_row_with_its_reason(tmp_path):
+    s = load_sweep(write_sweep(tmp_path, "grid:\n  design.observer_decay: [1.0, 1.0e6]\n"))
+    rows = [evaluate(s.document, s.topology, p, 1) for p in s.points]
+    assert rows[0]["certified"] and rows[0]["pass_rate"] is not None
+    assert rows[1]["certified"] is False and rows[1]["reason"] and rows[1]["pass_rate"] is None
+
+
+def test_random_sample_is_seeded_and_within_bounds(tmp_path):
+    body = "random: {count: 50, seed: 4, axes: {design.observer_decay: {log: [0.1, 10]}, verify.sensing.noise: [0, 0.1]}}\nset: {verify.sensing.rate: 10}\n"
+    a, b = (load_sweep(write_sweep(tmp_path, body)) for _ in range(2))
+    assert a.points == b.points
+    od = np.array([p["design.observer_decay"] for p in a.points])
+    assert od.min() >= 0.1 and od.max() <= 10 and (np.log10(od) < 0).sum() > 10  # log-uniform: both decades
+
+
+def test_resume_computes_only_missing_points(tmp_path):
+    s = load_sweep(write_sweep(tmp_path, GRID))
+    out = tmp_path / "out"
+    first = run_sweep(s, out, workers=1)
+    assert (first.computed, first.reused) == (4, 0)
+    store = sorted((out / "store").iterdir())
+    store[2].unlink()
+    again = run_sweep(s, out, workers=1)
+    assert (again.computed, again.reused) == (1, 3)
+    assert results_csv(again) == results_csv(first)
+
+
+def test_one_and_two_workers_give_identical_csv(tmp_path):
+    pytest.importorskip("distributed", reason="the sweep extra (dask[distributed]) is not installed")
+    s = load_sweep(write_sweep(tmp_path, GRID))
+    one = run_sweep(s, tmp_path / "one", workers=1)
+    two = run_sweep(s, tmp_path / "two", workers=2)
+    assert two.computed == 4 and results_csv(one) == results_csv(two)
+
+
+def test_sweep_cli_writes_results(tmp_path):
+    path = write_sweep(tmp_path, GRID)
+    result = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1"])
+    assert result.exit_code == 0, result.output
+    csv_lines = (tmp_path / "out" / "results.csv").read_text().splitlines()
+    assert len(csv_lines) == 5 and csv_lines[0].startswith("index,design.observer_decay,verify.sensing.noise,certified")
+    assert yaml.safe_load((tmp_path / "out" / "results.json").read_text())["points"] == 4
+    pytest.importorskip("matplotlib", reason="the heat map needs the plot extra")
+    assert (tmp_path / "out" / "heatmap.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_tune_is_certified_and_no_worse_than_the_default(tmp_path):
+    top = tmp_path / "top.yaml"
+    top.write_text(yaml.safe_dump(quick(sensing={"rate": 20, "noise": 0.02})))
+    out = tmp_path / "tuned.gains.yaml"
+    result = CliRunner().invoke(main, ["tune", str(top), "--runs", "2", "--budget", "4", "--workers", "1", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    gains = yaml.safe_load(out.read_text())
+    best = gains["search"]["best"]
+    default = evaluate(yaml.safe_load(top.read_text()), str(top), {}, 2)
+    assert best["certified"] and best["e_p_p95"] <= default["e_p_p95"] + 1e-12
+    assert gains["search"]["evaluated"] == 4 and gains["certificate"]["certified"]
+    # a tuned gains file is a normal gains file for its topology
+    check = CliRunner().invoke(main, ["certify", "--gains", str(out), str(top)])
+    assert check.exit_code == 0, check.output

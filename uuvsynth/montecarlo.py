@@ -1,0 +1,179 @@
+"""Stage 12 — Monte-Carlo verify: N seeded realisations of the closed loop and their statistics.
+
+Realisation ``k`` of a run with ``verify.seed = S`` is seed ``S + k``: its initial positions, its
+noise and packet-loss streams, the order of a random-order schedule and, when ``verify.uncertainty``
+is a range ``[low, high]``, the plant's factor drawn uniformly on its own stream
+(:meth:`uuvsynth.scenario.VerifySettings.realisation`). So ``uuvsynth verify --seed S+k`` replays
+realisation ``k`` exactly, and the worst seed can be replayed with ``--plots``.
+
+A run passes when every threshold of ``verify`` holds (both models and the baseline ratio, as for
+one run); a run that breaks down (divergence, pitch singularity) fails. The pass rate comes with its
+Wilson score interval (95 %), which stays inside [0, 1] and is honest at 0 and N successes, where
+the normal approximation claims certainty.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .channel import Gains
+from .config import Topology
+from .errors import SimulationError
+from .scenario import VerifySettings
+from .topology import Graph, topology_graphs
+from .verification import evidence, verify
+
+Z95 = 1.959963984540054  # standard normal quantile of 0.975
+METRICS = ("e_p", "e_v", "e_d")
+
+
+def wilson(passed: int, runs: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    passed, runs : int
+        Successes and trials (``runs ≥ 1``).
+    z : float
+        Normal quantile (1.96 for 95 %).
+
+    Returns
+    -------
+    low, high : float
+        ``(p̂ + z²/2n ∓ z √(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n)``.
+    """
+    n = float(runs)
+    p = passed / n
+    centre = p + z * z / (2 * n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    scale = 1 + z * z / n
+    return max(0.0, (centre - half) / scale), min(1.0, (centre + half) / scale)
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """One realisation, as plain numbers (what a worker returns).
+
+    ``e_p``, ``e_v``, ``e_d`` are the worst over the models of the DESO runs (m, m/s, m/s²), ``inf``
+    for a run that broke down; ``peak_force`` is the largest |X|, |Y|, |Z| the nonlinear model
+    demanded (N), or None without it; ``uncertainty`` the plant factor of this realisation.
+    """
+
+    seed: int
+    passed: bool
+    e_p: float
+    e_v: float
+    e_d: float
+    peak_force: float | None
+    uncertainty: float
+    failures: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Statistics of N realisations; owns the exit code (0 when the pass rate reaches
+    ``min_pass_rate``, else 1).
+
+    Attributes
+    ----------
+    outcomes : tuple of RunOutcome
+        In seed order.
+    min_pass_rate : float
+    evidence : str
+        What the runs are evidence of (a random-order schedule: statistical evidence).
+    """
+
+    outcomes: tuple[RunOutcome, ...]
+    min_pass_rate: float
+    evidence: str
+
+    @property
+    def runs(self) -> int:
+        return len(self.outcomes)
+
+    @property
+    def passed(self) -> int:
+        return sum(o.passed for o in self.outcomes)
+
+    @property
+    def pass_rate(self) -> float:
+        return self.passed / self.runs
+
+    @property
+    def ci95(self) -> tuple[float, float]:
+        return wilson(self.passed, self.runs)
+
+    def quantiles(self) -> dict[str, dict[str, float]]:
+        """Median, 95th percentile and maximum of each metric over the runs."""
+        out = {}
+        for key in METRICS:
+            x = np.array([getattr(o, key) for o in self.outcomes], dtype=float)
+            out[key] = {"median": float(np.quantile(x, 0.5)), "p95": float(np.quantile(x, 0.95)), "max": float(x.max())}
+        return out
+
+    @property
+    def worst(self) -> RunOutcome:
+        """The failed run with the largest e_p, else the run with the largest e_p."""
+        pool = [o for o in self.outcomes if not o.passed] or list(self.outcomes)
+        return max(pool, key=lambda o: (o.e_p, -o.seed))
+
+    @property
+    def peak_force(self) -> float | None:
+        forces = [o.peak_force for o in self.outcomes if o.peak_force is not None]
+        return max(forces) if forces else None
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.pass_rate >= self.min_pass_rate else 1
+
+
+def run_once(topology: Topology, gains: Gains, settings: VerifySettings, seed: int,
+             graphs: tuple[Graph, ...] | None = None) -> RunOutcome:
+    """Realisation ``seed`` of the verify scenario, reduced to plain numbers."""
+    s = settings.realisation(seed)
+    try:
+        v = verify(topology, gains, s, graphs=graphs)
+    except SimulationError as exc:
+        inf = float("inf")
+        return RunOutcome(seed, False, inf, inf, inf, None, float(s.uncertainty), (str(exc),))
+    deso = [m.deso for m in v.models]
+    forces = [max(m.peak_tau[:3]) for m in deso if m.peak_tau is not None]
+    return RunOutcome(seed, v.passed, max(m.e_p for m in deso), max(m.e_v for m in deso),
+                      max((m.e_d for m in deso if m.e_d is not None), default=0.0), max(forces) if forces else None,
+                      float(s.uncertainty), v.failures)
+
+
+def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
+                runs: int | None = None, graphs: tuple[Graph, ...] | None = None,
+                progress: Callable[[float], None] | None = None) -> MonteCarlo:
+    """Verify ``runs`` seeded realisations (``verify.runs`` by default), seeds ``S, S+1, …``.
+
+    Parameters
+    ----------
+    topology : Topology
+    gains : Gains
+    settings : VerifySettings, optional
+        The topology's ``verify:`` section by default; its ``seed`` is the first realisation's.
+    runs : int, optional
+        Overrides ``settings.runs``.
+    graphs : tuple of Graph, optional
+    progress : callable, optional
+        Called with the completed fraction after each run.
+    """
+    s = settings or topology.verify
+    n = runs or s.runs
+    graphs = graphs or topology_graphs(topology)
+    outcomes = []
+    for k in range(n):
+        outcomes.append(run_once(topology, gains, s, s.seed + k, graphs))
+        if progress is not None:
+            progress((k + 1) / n)
+    label = evidence(topology, s)
+    if topology.schedule is not None and topology.schedule.order == "random":
+        label = (f"random-order schedule: statistical evidence over {n} realisations of the switching signal "
+                 f"(seeds {s.seed}–{s.seed + n - 1})")
+    return MonteCarlo(tuple(outcomes), s.min_pass_rate, label)
