@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,7 +15,7 @@ from uuvsynth.certificate import design
 from uuvsynth.cli import main
 from uuvsynth.config import load_topology, parse_topology
 from uuvsynth.montecarlo import MonteCarlo, RunOutcome, monte_carlo, run_once, wilson
-from uuvsynth.simulation import InitialState, mode_signal
+from uuvsynth.simulation import mode_signal
 from uuvsynth.sweep import evaluate, load_sweep, run_sweep
 from uuvsynth.sweep_report import results_csv
 
@@ -76,10 +75,14 @@ def test_uncertainty_range_is_drawn_per_run_on_its_own_stream():
     draws = [s.realisation(k).uncertainty for k in range(200)]
     assert all(0.5 <= u <= 1.5 for u in draws) and len(set(draws)) == 200
     assert abs(np.mean(draws) - 1.0) < 4 * (1 / np.sqrt(12)) / np.sqrt(200)  # 4 sd of the uniform mean
-    # the draw does not consume the initial-state stream
-    assert np.array_equal(InitialState.default(4, 3).p, InitialState.default(4, 3).p)
-    low, high = (parse_topology(quick(uncertainty=u), "q.yaml") for u in ([0.5, 1.5], 1.0))
-    assert low.verify.realisation(3).seed == 3
+    # the draw uses its own stream: on the double integrator (which has no C, D, g) a range changes
+    # nothing else — same initial positions, same noise, same errors
+    ranged = parse_topology(quick(uncertainty=[0.5, 1.5], sensing={"rate": 20, "noise": 0.02}), "q.yaml")
+    fixed = parse_topology(quick(sensing={"rate": 20, "noise": 0.02}), "q.yaml")
+    gains = design(fixed).synthesis.gains
+    a, b = run_once(ranged, gains, ranged.verify, 5), run_once(fixed, gains, fixed.verify, 5)
+    assert a.uncertainty != 1.0 and (a.e_p, a.e_v, a.e_d) == (b.e_p, b.e_v, b.e_d)
+    assert parse_topology(quick(uncertainty=1.0), "q.yaml").verify.realisation(3).uncertainty == 1.0
 
 
 def test_random_order_runs_see_different_orders():

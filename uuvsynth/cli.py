@@ -282,7 +282,7 @@ Examples:
 @click.argument("topology", type=click.Path(dir_okay=False))
 @click.option("--gains", "gains_path", type=click.Path(dir_okay=False),
               help="The deployed gains (any gains file). Default: design them for TOPOLOGY now.")
-@click.option("--pairs", is_flag=True, help=f"Also double failures (all up to 2000 pairs, a seeded sample beyond).")
+@click.option("--pairs", is_flag=True, help="Also double failures (all up to 2000 pairs, a seeded sample beyond).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of text.")
 @_guarded
 def whatif(topology, gains_path, pairs, as_json):

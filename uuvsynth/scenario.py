@@ -15,7 +15,7 @@ from typing import Any
 
 from .errors import ConfigError
 from .resources import check_steps
-from .yamlio import N_DOF, Reader
+from .yamlio import Reader
 
 MODELS = ("linear", "nonlinear", "both")
 INTEGRATORS = ("auto", "rk4")
