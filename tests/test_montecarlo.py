@@ -190,3 +190,40 @@ def test_tune_is_certified_and_no_worse_than_the_default(tmp_path):
     # a tuned gains file is a normal gains file for its topology
     check = CliRunner().invoke(main, ["certify", "--gains", str(out), str(top)])
     assert check.exit_code == 0, check.output
+
+
+def test_runs_that_break_down_fail_without_ending_the_study(tmp_path):
+    """Gains with the wrong sign diverge (non-finite state): each such run is a failed realisation,
+    the study still reports and exits 1 (not 4, the code of a single broken-down verify)."""
+    top = parse_topology(quick(duration=6.0), "q.yaml")
+    good = design(top).synthesis.gains
+    bad = replace(good, K_s=-50 * good.K_s)
+    mc = monte_carlo(top, bad, runs=2)
+    assert mc.passed == 0 and mc.table is None and mc.exit_code == 1
+    assert all(o.e_p == float("inf") and "non-finite" in o.failures[0] for o in mc.outcomes)
+    from uuvsynth.verify_report import monte_carlo_text, monte_carlo_verification_document
+
+    assert "seed 0: " in monte_carlo_text(mc, top, "test", False)
+    assert monte_carlo_verification_document(mc, "test", False)["monte_carlo"]["passed"] == 0
+
+
+def test_the_table_is_the_worst_run_kept_not_replayed():
+    top = parse_topology(quick(sensing={"rate": 20, "noise": 0.05}, thresholds={"e_p": 1e-9}), "q.yaml")
+    gains = design(top).synthesis.gains
+    mc = monte_carlo(top, gains, runs=3)
+    worst = mc.worst
+    assert mc.table.settings.seed == worst.seed
+    assert max(m.deso.e_p for m in mc.table.models) == worst.e_p == max(o.e_p for o in mc.outcomes)
+
+
+def test_quantiles_match_numpy_and_keep_infinities():
+    from uuvsynth.montecarlo import _quantile
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 7, 20, 201):
+        x = np.sort(rng.exponential(size=n))
+        for q in (0.5, 0.95):
+            assert _quantile(x, q) == pytest.approx(np.quantile(x, q), rel=1e-15)
+    inf = float("inf")
+    assert _quantile(np.array([1.0, inf]), 0.5) == inf and _quantile(np.array([inf, inf]), 0.95) == inf
+    assert _quantile(np.array([1.0, 2.0, inf]), 0.5) == 2.0

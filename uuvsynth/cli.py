@@ -414,10 +414,7 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
         from .plots import require_matplotlib  # only with --plots: matplotlib is an optional extra
 
         require_matplotlib()  # fail on a missing matplotlib before a long simulation, not after
-    mc = None
     if settings.runs > 1:
-        from dataclasses import replace
-
         from .montecarlo import monte_carlo
 
         if plots_dir or save:
@@ -427,11 +424,14 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
             mc = monte_carlo(top, gains, settings, graphs=analysis.graphs, progress=bar)
         finally:
             bar.close()
-        settings = replace(settings, seed=mc.worst.seed)  # the table below is the worst run's
+        if as_json:
+            _echo_json(verify_report.monte_carlo_verification_document(mc, source, certified))
+        else:
+            click.echo(verify_report.monte_carlo_text(mc, top, source, certified))
+        return mc.exit_code
     bar = _ProgressBar("simulating")
     try:
-        v = run_verify(top, gains, settings.realisation(settings.seed), graphs=analysis.graphs, progress=bar,
-                       record=bool(plots_dir or save))
+        v = run_verify(top, gains, settings, graphs=analysis.graphs, progress=bar, record=bool(plots_dir or save))
     finally:
         bar.close()
     if save:
@@ -445,15 +445,6 @@ def verify(topology, gains_path, model, duration, dt, integrator, record_dt, see
             m = dwell_map(analysis, gains.L_s, gains.K_s, np.linspace(0.02, hi, 200))
         paths = write_plots(v, top, plots_dir, m)
         click.echo(f"wrote {len(paths)} figures to {plots_dir}", err=True)
-    if mc is not None:
-        if as_json:
-            _echo_json({**verify_report.verification_document(v, source, certified),
-                        "monte_carlo": verify_report.monte_carlo_document(mc)})
-        else:
-            text = verify_report.verification_text(v, top, source, certified).splitlines()
-            click.echo("\n".join(text[:2] + verify_report.monte_carlo_text(mc) + [f"  worst run (seed {v.settings.seed}):"]
-                                 + text[2:-1] + ["PASSED" if mc.exit_code == 0 else "FAILED"]))
-        return mc.exit_code
     if as_json:
         _echo_json(verify_report.verification_document(v, source, certified))
     else:
@@ -519,7 +510,6 @@ def tune(topology, runs, budget, out, scheduler, workers):
     """Search decay rates and γ for the certified design with the smallest p95 of e_p."""
     from .certificate import design as run_design
     from .config import parse_topology
-    from .errors import InfeasibleError
     from .output import dumps, write_atomic
     from .report import gains_document
     from .sweep import Executor, apply
@@ -543,9 +533,11 @@ def tune(topology, runs, budget, out, scheduler, workers):
                          executor=ex, progress=bar)
     finally:
         bar.close()
-    if t.best is None:
-        raise InfeasibleError(f"{topology}: none of the {len(t.candidates)} candidates is certified with runs that "
-                              "hold; widen the search (--budget) or relax verify.thresholds")
+    if t.best is None:  # ran, but nothing certified: exit 1 (SPEC B3), no gains file
+        click.echo(tuning_text(t, topology))
+        click.echo(f"uuvsynth: {topology}: none of the {len(t.candidates)} candidates is certified with runs that do "
+                   "not break down; nothing written; widen the search (--budget) or change the scenario", err=True)
+        return 1
     best = parse_topology(apply(doc, t.best.point), topology, sha256=top.sha256)
     gains = {**gains_document(run_design(best)), "search": tuning_document(t)}
     path = out or f"{Path(topology).with_suffix('')}.tuned.gains.yaml"

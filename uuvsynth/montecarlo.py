@@ -25,7 +25,7 @@ from .config import Topology
 from .errors import SimulationError
 from .scenario import VerifySettings
 from .topology import Graph, topology_graphs
-from .verification import evidence, verify
+from .verification import Verification, evidence, verify
 
 Z95 = 1.959963984540054  # standard normal quantile of 0.975
 METRICS = ("e_p", "e_v", "e_d")
@@ -73,6 +73,22 @@ class RunOutcome:
     failures: tuple[str, ...]
 
 
+def _quantile(x: np.ndarray, q: float) -> float:
+    """Linear-interpolation quantile of sorted ``x`` (NumPy's default) that keeps a broken-down
+    run's ``inf``: ``inf`` when it interpolates towards one, never ``inf − inf = nan``."""
+    k = (x.size - 1) * q
+    lo, g = int(np.floor(k)), k - np.floor(k)
+    if g == 0.0:
+        return float(x[lo])
+    a, b = float(x[lo]), float(x[lo + 1])
+    return b if math.isinf(b) else a + g * (b - a)
+
+
+def _severity(o: RunOutcome) -> tuple:
+    """Order of badness: failed before passed, then larger e_p, then the lower seed."""
+    return (not o.passed, o.e_p, -o.seed)
+
+
 @dataclass(frozen=True)
 class MonteCarlo:
     """Statistics of N realisations; owns the exit code (0 when the pass rate reaches
@@ -85,11 +101,15 @@ class MonteCarlo:
     min_pass_rate : float
     evidence : str
         What the runs are evidence of (a random-order schedule: statistical evidence).
+    table : Verification or None
+        The whole verification of the worst run that did not break down (its detailed table),
+        None when every run broke down.
     """
 
     outcomes: tuple[RunOutcome, ...]
     min_pass_rate: float
     evidence: str
+    table: Verification | None = None
 
     @property
     def runs(self) -> int:
@@ -111,15 +131,14 @@ class MonteCarlo:
         """Median, 95th percentile and maximum of each metric over the runs."""
         out = {}
         for key in METRICS:
-            x = np.array([getattr(o, key) for o in self.outcomes], dtype=float)
-            out[key] = {"median": float(np.quantile(x, 0.5)), "p95": float(np.quantile(x, 0.95)), "max": float(x.max())}
+            x = np.sort([getattr(o, key) for o in self.outcomes])
+            out[key] = {"median": _quantile(x, 0.5), "p95": _quantile(x, 0.95), "max": float(x[-1])}
         return out
 
     @property
     def worst(self) -> RunOutcome:
         """The failed run with the largest e_p, else the run with the largest e_p."""
-        pool = [o for o in self.outcomes if not o.passed] or list(self.outcomes)
-        return max(pool, key=lambda o: (o.e_p, -o.seed))
+        return max(self.outcomes, key=_severity)
 
     @property
     def peak_force(self) -> float | None:
@@ -131,20 +150,25 @@ class MonteCarlo:
         return 0 if self.pass_rate >= self.min_pass_rate else 1
 
 
-def run_once(topology: Topology, gains: Gains, settings: VerifySettings, seed: int,
-             graphs: tuple[Graph, ...] | None = None) -> RunOutcome:
-    """Realisation ``seed`` of the verify scenario, reduced to plain numbers."""
+def _realise(topology: Topology, gains: Gains, settings: VerifySettings, seed: int,
+             graphs: tuple[Graph, ...] | None) -> tuple[RunOutcome, Verification | None]:
     s = settings.realisation(seed)
     try:
         v = verify(topology, gains, s, graphs=graphs)
     except SimulationError as exc:
         inf = float("inf")
-        return RunOutcome(seed, False, inf, inf, inf, None, float(s.uncertainty), (str(exc),))
+        return RunOutcome(seed, False, inf, inf, inf, None, float(s.uncertainty), (str(exc),)), None
     deso = [m.deso for m in v.models]
     forces = [max(m.peak_tau[:3]) for m in deso if m.peak_tau is not None]
     return RunOutcome(seed, v.passed, max(m.e_p for m in deso), max(m.e_v for m in deso),
                       max((m.e_d for m in deso if m.e_d is not None), default=0.0), max(forces) if forces else None,
-                      float(s.uncertainty), v.failures)
+                      float(s.uncertainty), v.failures), v
+
+
+def run_once(topology: Topology, gains: Gains, settings: VerifySettings, seed: int,
+             graphs: tuple[Graph, ...] | None = None) -> RunOutcome:
+    """Realisation ``seed`` of the verify scenario, reduced to plain numbers."""
+    return _realise(topology, gains, settings, seed, graphs)[0]
 
 
 def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
@@ -168,12 +192,16 @@ def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | Non
     n = runs or s.runs
     graphs = graphs or topology_graphs(topology)
     outcomes = []
+    table, table_outcome = None, None  # only the worst verification is kept, not N of them
     for k in range(n):
-        outcomes.append(run_once(topology, gains, s, s.seed + k, graphs))
+        outcome, v = _realise(topology, gains, s, s.seed + k, graphs)
+        outcomes.append(outcome)
+        if v is not None and (table_outcome is None or _severity(outcome) > _severity(table_outcome)):
+            table, table_outcome = v, outcome
         if progress is not None:
             progress((k + 1) / n)
     label = evidence(topology, s)
     if topology.schedule is not None and topology.schedule.order == "random":
         label = (f"random-order schedule: statistical evidence over {n} realisations of the switching signal "
                  f"(seeds {s.seed}–{s.seed + n - 1})")
-    return MonteCarlo(tuple(outcomes), s.min_pass_rate, label)
+    return MonteCarlo(tuple(outcomes), s.min_pass_rate, label, table)

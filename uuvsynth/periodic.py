@@ -259,15 +259,20 @@ def monodromy(analysis, L_s: np.ndarray, K_s: np.ndarray) -> Monodromy:
     return schedule_monodromy(analysis.graphs, analysis.topology.schedule, L_s, K_s)
 
 
+def _largest_union(graphs: tuple[Graph, ...], sequence) -> int:
+    """Followers in the largest component of the union over the sequence's modes."""
+    return max(c.size for c in _union_components(graphs, sequence))
+
+
 def dense_fits(graphs: tuple[Graph, ...], sequence) -> bool:
     """Whether every component of the union over the sequence's modes is small enough for dense
     transitions (``DENSE_MONODROMY`` followers)."""
-    return max(c.size for c in _union_components(graphs, sequence)) <= DENSE_MONODROMY
+    return _largest_union(graphs, sequence) <= DENSE_MONODROMY
 
 
 def _require_dense(graphs: tuple[Graph, ...], sequence, what: str) -> None:
-    if not dense_fits(graphs, sequence):
-        big = max(c.size for c in _union_components(graphs, sequence))
+    big = _largest_union(graphs, sequence)
+    if big > DENSE_MONODROMY:
         raise TopologyError(f"{what} multiplies dense transition matrices and handles union components of up to "
                             f"{DENSE_MONODROMY} followers; this one has {big:,}")
 

@@ -268,7 +268,7 @@ def extreme_eigenvalues(H, pinned: bool) -> tuple[float, float]:
     s = float(np.max(2 * H.diagonal()))  # Gershgorin: spec(H) ⊂ [0, max 2 H_ii] (H_ii ≥ Σ|offdiag|)
     top = _highest(H)
     shift = 0.0 if pinned else SHIFT * s  # H^p + shift·I is nonsingular
-    solve = _envelope_factor(H + shift * _identity(n)) if n > 1 else None
+    solve = _envelope_factor(H if pinned else H + shift * _identity(n)) if n > 1 else None
     if solve is not None and pinned:
         return _pinned_lowest(H, solve), top
 

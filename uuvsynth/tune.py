@@ -105,12 +105,10 @@ def tune(document: dict, source: str, runs: int, budget: int = DEFAULT_BUDGET, *
         points = [p for p in dict.fromkeys(_key(*p) for p in points) if p not in tried][:budget - len(tried)]
         if not points:
             return
-        cands = [Candidate(od, oc, g, {}) for od, oc, g in points]
         rows: dict[int, dict] = {}
-        ex.run([(document, source, c.point, runs) for c in cands], rows.__setitem__)
-        for k, c in enumerate(cands):
-            tried[_key(c.observer_decay, c.controller_decay, c.gamma)] = Candidate(
-                c.observer_decay, c.controller_decay, c.gamma, rows[k])
+        ex.run([(document, source, Candidate(*p, {}).point, runs) for p in points], rows.__setitem__)
+        for k, p in enumerate(points):
+            tried[p] = Candidate(*p, rows[k])
         if progress is not None:
             progress(len(tried) / budget)
 

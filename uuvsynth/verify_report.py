@@ -114,12 +114,15 @@ def impairments_text(v: Verification) -> str:
     return "impairments: " + "; ".join(parts)
 
 
+def _header(topology: Topology, gains_source: str, certified: bool) -> list[str]:
+    return [describe_topology(topology), f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})"]
+
+
 def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool) -> str:
     th = v.thresholds
     s = v.settings
     lines = [
-        describe_topology(topology),
-        f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
+        *_header(topology, gains_source, certified),
         f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
         f"{_disturbance_label(s)}, uncertainty ×{s.uncertainty:g}",
         f"  {impairments_text(v)}",
@@ -178,7 +181,7 @@ def monte_carlo_document(mc) -> dict:
     })
 
 
-def monte_carlo_text(mc) -> list[str]:
+def _monte_carlo_lines(mc) -> list[str]:
     """Lines of the Monte-Carlo summary (before the worst run's table)."""
     lo, hi = mc.ci95
     q = mc.quantiles()
@@ -191,4 +194,21 @@ def monte_carlo_text(mc) -> list[str]:
     w = mc.worst
     lines.append(f"  worst run: seed {w.seed} (e_p {_fmt(w.e_p)} m{', failed' if not w.passed else ''}); "
                  f"replay it with --seed {w.seed} --runs 1")
+    lines += [f"  seed {w.seed}: {f}" for f in w.failures if mc.table is None or w.seed != mc.table.settings.seed]
     return lines
+
+
+def monte_carlo_text(mc, topology: Topology, gains_source: str, certified: bool) -> str:
+    """``verify --runs N``: the summary, then the table of the worst run that did not break down."""
+    lines = _header(topology, gains_source, certified) + _monte_carlo_lines(mc)
+    if mc.table is not None:
+        table = verification_text(mc.table, topology, gains_source, certified).splitlines()
+        lines += [f"  worst run with a table (seed {mc.table.settings.seed}):"] + table[2:-1]
+    return "\n".join(lines + ["PASSED" if mc.exit_code == 0 else "FAILED"])
+
+
+def monte_carlo_verification_document(mc, gains_source: str, certified: bool) -> dict:
+    """``verify --runs N --json``: the worst tabled run's document with ``monte_carlo`` added."""
+    doc = (verification_document(mc.table, gains_source, certified) if mc.table is not None else
+           {"passed": False, "failures": list(mc.worst.failures), "gains": {"source": gains_source, "certified": certified}})
+    return {**doc, "monte_carlo": monte_carlo_document(mc)}
