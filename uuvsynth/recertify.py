@@ -19,6 +19,7 @@ spectra, components and decays are a handful of array operations for all of them
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -122,7 +123,7 @@ class GainsCertificate:
 
 def failed(checks) -> tuple[str, ...]:
     """One line per failed check: its value against its limit, or why it was not computed."""
-    return tuple(f"{c.name}: {c.detail}" if np.isnan(c.value) else
+    return tuple(f"{c.name}: {c.detail}" if math.isnan(c.value) else
                  f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
 
 
@@ -181,7 +182,7 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
     for m in modes:
         for label, worst, alpha in (("observer", m.obs, deployed.alpha_o), ("controller", m.ctl, deployed.alpha_c)):
             if worst is not None:
-                where = (f"worst at λ = {worst[1]:.6g}" if np.isfinite(worst[1]) else
+                where = (f"worst at λ = {worst[1]:.6g}" if math.isfinite(worst[1]) else
                          f"worst over the interval [{m.interval[0]:.6g}, {m.interval[1]:.6g}]")
                 checks.append(Check(f"{label} decay, mode {m.name}", worst[0], -alpha, decay_passes(worst[0], alpha),
                                     f"max Re eig over {m.count} eigenvalues λ > 0; {where}"))
