@@ -588,7 +588,7 @@ def sweep_dask(args) -> Result:
 def _realistic():
     from uuvsynth.certificate.recertify import Deployed
 
-    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_realistic.yaml")
+    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_remus100.yaml")
     d = uuvsynth.design(top)
     return top, d.analysis.graphs, Deployed(d.synthesis.gains, 0.0, 0.0)
 

@@ -1,16 +1,23 @@
-# The paper's switching set (paper_switching.yaml) flown as real REMUS 100-class vehicles would fly
-# it: relative positions sensed acoustically, estimates exchanged over an acoustic modem, the fins
-# and propeller of a REMUS 100. See README, "Verifying for real vehicles".
+# The paper's switching set on a realistic acoustic network, flown by fully actuated vehicles with
+# gains designed for that network. It passes `uuvsynth verify` — docs/designing-for-the-network.md.
 #
 # Network, plausible for a small acoustic fleet: relative positions (USBL / two-way ranging) at
 # 10 Hz with 2 cm (1σ) noise and 0.003 rad on the angles, 0.1 s old when used; estimates broadcast
-# at 5 Hz, arriving 0.2 s later, 5 % of packets lost. Actuators: the REMUS 100 preset (Fossen's
-# data at 1.5 m/s: about 67 N of thrust, 2–3 N and 1.6–2.3 N m from the fins, lags of 1 s and 0.1 s).
+# at 5 Hz, arriving 0.2 s later, 5 % of packets lost, each packet timestamped so the receiver
+# predicts it to the present (comms.extrapolate). Actuators: the BlueROV2 Heavy preset (vectored
+# 8-thruster allocation, T200 thrusters at 16 V: about 50 N in surge and sway, 62 N in heave); the
+# preset bounds the paper's vehicle by that craft's thrust authority.
 #
-# Scenario that makes sense for those limits: a torpedo vehicle cannot move sideways at the paper's
-# 0.3 m/s (its fins give 0.03 m/s² of sway), so the leader cruises straight ahead at 0.5 m/s, the
-# followers keep a V formation 5–10 m behind it, start within 0.2 m of their slots, and feel a weak
-# current (a few mm/s²). 120 s. Thresholds are operational ones for acoustic formation keeping.
+# Scenario, the same as configs/paper_switching_remus100.yaml (which keeps the REMUS 100 fins and
+# fails for want of sway and heave authority): the leader cruises ahead at 0.5 m/s, the followers
+# keep a V formation 5–10 m behind it, start within 0.2 m of their slots, and feel a weak current
+# (a few mm/s², part of it varying over 63 s). 120 s.
+#
+# The gains come from design.for_network: the search for gains the network certificate accepts
+# with the least predicted e_p. `uuvsynth design` runs it (about a minute or two on one core);
+# configs/paper_switching_realistic.gains.json holds its result, so
+#   uuvsynth verify configs/paper_switching_realistic.yaml --gains configs/paper_switching_realistic.gains.json --runs 50
+# checks the shipped gains without searching again.
 schema: uuvsynth/topology/1
 name: paper-switching-realistic
 followers: [F1, F2, F3, F4]
@@ -29,10 +36,8 @@ formation:            # [x, y, z, theta, psi] behind the leader, m and rad
   F3: [-10, 10, 0, 0, 0]
   F4: [-10, -10, 0, 0, 0]
 design:
-  # The lowest-bandwidth design of the method: no decay margin (paper-strict) and a small γ. Faster
-  # observers amplify the sensing noise and go unstable on held, late estimates (README table).
-  paper_strict: true
-  gamma: 0.01
+  for_network: true
+  budget: 600
 verify:
   model: both
   duration: 120.0
@@ -43,6 +48,7 @@ verify:
     - {type: constant, value: [0.005, 0.003, 0.001, 0, 0]}
     - {type: sinusoid, value: [0.002, 0.002, 0.0005, 0, 0], frequency: 0.1}
   sensing: {rate: 10, noise: 0.02, angle_noise: 0.003, latency: 0.1}
-  comms: {rate: 5, delay: 0.2, loss: 0.05}
-  actuators: {preset: remus100}
+  comms: {rate: 5, delay: 0.2, loss: 0.05, extrapolate: true}
+  actuators: {preset: bluerov2-heavy}
+  min_pass_rate: 0.95   # with --runs N: the share of seeded realisations that must pass
   thresholds: {e_p: 0.5, e_v: 0.1, e_d: 0.05, baseline_ratio: 0, saturation_fraction: 0.25}

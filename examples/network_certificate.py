@@ -2,7 +2,7 @@
 
     python examples/network_certificate.py
 
-For each design of configs/paper_switching_realistic.yaml: ρ_net of the DESO law and of (101) on
+For each design of configs/paper_switching_remus100.yaml: ρ_net of the DESO law and of (101) on
 the file's network, the mean-square ρ under its 5 % loss (stable loops), the four margins, the predicted
 noise error (when the loop is stable) and verify's measured e_p (linear model, the file's scenario: noise,
 loss, current, REMUS 100 limits), then the same with timestamped packets (verify.comms.extrapolate: true).
@@ -30,7 +30,7 @@ def fmt(x) -> str:
 
 
 def main() -> None:
-    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_realistic.yaml")
+    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_remus100.yaml")
     graphs = uuvsynth.analyze(top).graphs
     lam = uuvsynth.analyze(top).lambda0
     designs = {name: uuvsynth.design(top, uuvsynth.override_design(top.design, **kw)).synthesis.gains

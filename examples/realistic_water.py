@@ -6,7 +6,7 @@
    a grid of sampling rate × noise, for the paper's default gains, a slower observer (α_o = 1) and
    the paper-strict gains.
 2. Communication: the same over broadcast rate × delay (sensing ideal).
-3. The realistic config (configs/paper_switching_realistic.yaml) for several designs.
+3. The realistic config (configs/paper_switching_remus100.yaml) for several designs.
 4. Model mismatch (true C, D, g = factor × nominal) on the nonlinear vehicle, unlimited and with
    the REMUS 100 actuators, on the paper's scenario and on the realistic one with an ideal network.
 
@@ -80,7 +80,7 @@ def main() -> None:
               [("continuous" if r is None else f"{r:g} Hz") for r in comm_rates],
               lambda d, c: comms(None if c == "continuous" else float(c.split()[0]), d))
 
-    real = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_realistic.yaml")
+    real = uuvsynth.load_topology(ROOT / "configs" / "paper_switching_remus100.yaml")
     print("\n**The realistic config, by design** (both models; DESO and comparison law e_p in m, saturation)\n")
     print("| design | L_s | linear DESO | linear (101) | nonlinear DESO | nonlinear (101) "
           "| saturated (nonlinear DESO) |")

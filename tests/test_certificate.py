@@ -29,7 +29,11 @@ from conftest import (
 
 SHIPPED = sorted(CONFIGS.glob("*.yaml"))
 NOT_A_FIXED_TOPOLOGY = {"example1.yaml"}  # SPEC B2: loading it as fixed must fail
-DIVERGE_ON_THEIR_NETWORK = {"paper_switching_realistic.yaml"}  # docs/network.md
+DIVERGE_ON_THEIR_NETWORK = {"paper_switching_remus100.yaml"}  # docs/network.md
+# Their gains come from design.for_network (tests/test_shipped_network.py); here the LMI pipeline is
+# checked on them like on every other file, with the idealised checks only: the LMI family's gains
+# are not what the file flies.
+FOR_NETWORK = {p.name for p in SHIPPED if load_topology(p).design.for_network}
 
 
 # Every SDP solver the product accepts (config.SOLVERS) that cvxpy has here.
@@ -49,7 +53,7 @@ def _matrix():
 def test_every_shipped_config_certifies(path, formulation, strict, solver):
     """Config × formulation × preset × solver: certified, or the documented failure (docs/method.md)."""
     top = load_topology(path)
-    settings = replace(top.design, formulation=formulation, paper_strict=strict, solver=solver)
+    settings = replace(top.design, formulation=formulation, paper_strict=strict, solver=solver, for_network=False)
     if path.name in NOT_A_FIXED_TOPOLOGY:
         with pytest.raises(TopologyError, match=r"followers 3, 4 are not reachable"):
             design(top, settings)
@@ -70,6 +74,8 @@ def test_every_shipped_config_certifies(path, formulation, strict, solver):
         assert d.exit_code == 1
         return
     assert not failed, d.certificate.reasons
+    if path.name in FOR_NETWORK:
+        return
     if path.name in DIVERGE_ON_THEIR_NETWORK:  # the idealised checks pass; the file's network does not
         assert not d.certificate.certified and d.certificate.network.deso.rho > 1
         assert d.certificate.reasons == (d.certificate.network.reason,)
@@ -90,7 +96,8 @@ def test_margins_hold_on_the_full_error_systems(path):
     and of the product, ``2n·eps·max row sum |M|``. The other eigenvalues are simple or semisimple (H
     is symmetric); each may be off by 10κη (eig_conditioning), far below the certified margins.
     """
-    d = design(load_topology(path))
+    top = load_topology(path)
+    d = design(top, replace(top.design, for_network=False))  # the LMI pipeline's gains
     s = d.synthesis.settings
     eps = np.finfo(float).eps
     for g in d.analysis.graphs:

@@ -130,7 +130,7 @@ def test_idealised_runs_say_so():
 
 
 def test_actuators_none_removes_the_file_limits():
-    r = run("verify", CONFIGS / "paper_switching_realistic.yaml", "--model", "linear", "--duration", "1",
+    r = run("verify", CONFIGS / "paper_switching_remus100.yaml", "--model", "linear", "--duration", "1",
             "--actuators", "none", "--json")
     imp = json.loads(r.stdout)["impairments"]
     assert imp["actuators"]["limits"] is None and imp["actuators"]["accel_limit"] is None

@@ -21,7 +21,7 @@ from uuvsynth.sim.simulation import Run, simulate_runs
 
 from conftest import DATA, run_once
 
-REALISTIC = DATA.parent.parent / "configs" / "paper_switching_realistic.yaml"
+REALISTIC = DATA.parent.parent / "configs" / "paper_switching_remus100.yaml"
 RUNS = (Run("linear", "deso"), Run("linear", "baseline"))
 
 

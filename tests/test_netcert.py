@@ -32,7 +32,7 @@ from uuvsynth.sim.simulation import simulate
 
 from conftest import CONFIGS, ROOT
 
-REALISTIC = CONFIGS / "paper_switching_realistic.yaml"
+REALISTIC = CONFIGS / "paper_switching_remus100.yaml"
 PAPER = CONFIGS / "paper_switching.yaml"
 
 

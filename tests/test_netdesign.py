@@ -34,7 +34,7 @@ SMALL = DATA / "for_network_small.yaml"
 @pytest.fixture(scope="module")
 def small():
     top = uuvsynth.load_topology(SMALL)
-    return top, topology_graphs(top), design_for_network(top)
+    return top, topology_graphs(top), design_for_network(top, budget=math.inf)  # the budget must not bind here
 
 
 def test_pole_placement_puts_the_poles_at_lambda0_and_stays_hurwitz_above():
@@ -77,30 +77,34 @@ def test_chosen_gains_are_certified_for_the_network_by_an_independent_computatio
     assert np.abs(np.linalg.eigvals(Phi_o)).max() < 1 and np.abs(np.linalg.eigvals(Phi_c)).max() < 1
 
 
-def test_chosen_point_is_at_least_as_good_as_every_grid_neighbour(small):
+def _judged_no_better(n, c, rho_max) -> bool:
+    """A neighbour ``n`` does not beat the chosen ``c``: by its objective, by the lower bound that pruned
+    it (its noise RMS), or because it is outside the constraints."""
+    if n.status == "ok":
+        return n.objective >= c.objective
+    if n.status == "pruned":
+        return n.noise >= c.objective
+    if n.status == "rho":
+        return n.rho is None or n.rho > rho_max
+    return n.status in ("peak", "not certified")
+
+
+@pytest.mark.parametrize("step", [math.sqrt(2), 2 ** 0.25], ids=["grid step", "refinement step"])
+def test_chosen_point_is_at_least_as_good_as_every_neighbour(small, step):
     _, _, d = small
     c = d.chosen
     assert c.family == "poles"  # slow poles win on this network; the LMI family's are too fast
-    step = math.sqrt(2)
     by = {(round(x.params.get("observer_pole", -1), 9), round(x.params.get("controller_pole", -1), 9)): x
           for x in d.candidates if x.family == "poles"}
     a, b = c.params["observer_pole"], c.params["controller_pole"]
-    neighbours = [(a * step ** i, b * step ** j) for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)]
-    seen = 0
-    for key in ((round(x, 9), round(y, 9)) for x, y in neighbours):
-        if key not in by:
-            continue  # off the grid's edge
-        seen += 1
-        n = by[key]
-        if n.status in ("ok", "peak"):
-            assert n.objective >= c.objective or n.status == "peak"
-        elif n.status == "pruned":  # its noise RMS alone, a lower bound of its objective, is no better
-            assert n.noise >= c.objective
-        else:
-            assert n.status in ("rho", "not certified"), n.status
-            assert n.status == "not certified" or n.rho is None or n.rho > d.rho_max
-    assert seen >= 3
-    # And no candidate run within the constraints does better anywhere on the grid.
+    neighbours = [(round(a * step ** i, 9), round(b * step ** j, 9)) for i in (-1, 0, 1) for j in (-1, 0, 1)
+                  if (i, j) != (0, 0)]
+    present = [by[k] for k in neighbours if k in by]
+    # The refinement stops only where all 8 neighbours at its step were judged; a grid point may sit
+    # on the grid's edge (or be off the grid after refinement, when it has no grid neighbours).
+    assert len(present) == 8 or step != 2 ** 0.25
+    assert all(_judged_no_better(n, c, d.rho_max) for n in present), [(n.params, n.status) for n in present]
+    # And no candidate run within the constraints does better anywhere.
     assert all(x.objective >= c.objective for x in d.candidates if x.status == "ok")
 
 

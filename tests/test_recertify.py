@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -47,7 +48,7 @@ def test_numbers_agree_with_the_design_certificate(path):
     """Every decay, assumption and monodromy check of the design is recomputed identically from the
     gains alone — by the single-topology route and by the batch."""
     top = load_topology(path)
-    d = design(top)
+    d = design(top, replace(top.design, for_network=False))  # the LMI pipeline (for_network: test_netdesign)
     s = d.synthesis.settings
     dep = Deployed(d.synthesis.gains, s.alpha_o, s.alpha_c)
     design_checks = {c.name: c for c in d.certificate.checks if not c.name.startswith(("P ", "X ", "observer LMI",

@@ -36,8 +36,13 @@ def test_paper_switching_passes_in_both_models(paper_run):
     assert v.models[1].deso.peak_tau is not None and len(v.models[1].deso.peak_tau) == 5
 
 
-IDEALISED = [p for p in sorted(CONFIGS.glob("*.yaml"))
-             if p.name not in ("example1.yaml", "paper_switching_realistic.yaml")]
+def _idealised(path) -> bool:
+    s = load_topology(path).verify
+    return s.sensing.ideal and s.comms.ideal
+
+
+IDEALISED = [p for p in sorted(CONFIGS.glob("*.yaml"))  # the networked ones: tests/test_shipped_network.py
+             if p.name != "example1.yaml" and _idealised(p)]
 
 
 @pytest.mark.parametrize("path", IDEALISED, ids=lambda p: p.name)
@@ -51,7 +56,7 @@ def test_every_idealised_shipped_config_passes_its_own_verify(path):
 def test_realistic_config_fails_and_the_comparison_law_holds():
     """docs/verification.md, "Verifying for real vehicles": with held, late, lossy estimates the DESO drifts by
     metres while the law (101), which exchanges no estimates, holds its position."""
-    top = load_topology(CONFIGS / "paper_switching_realistic.yaml")
+    top = load_topology(CONFIGS / "paper_switching_remus100.yaml")
     v = verify(top, design(top).synthesis.gains, override_verify(top.verify, model="linear", duration=60.0))
     assert not v.passed and v.exit_code == 1
     m = v.models[0]

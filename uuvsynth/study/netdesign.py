@@ -42,15 +42,27 @@ Constraints
 
 Objective
 ---------
-The predicted e_p: the noise RMS of the periodic Lyapunov prediction plus the e_p of a *short
-linear run* — verify's own simulator on the linear model, with the file's disturbance, leader
-motion, start spread (the file's seed) and network, no noise, no loss, no actuator limits, on the
-same event grid at a step up to 10 times the file's ``dt`` (at most ``COARSE_MAX``) (every event instant stays on
-the grid; the poles searched are slow, ≤ 2 1/s). Both are the worst vehicle's; their sum bounds the
-RMS of the sum. Runs are the costly part: candidates are run in order of their noise RMS (a lower
-bound of the objective) and the search stops when that bound reaches the best objective found, so
-no candidate left out could have won. The budget (``design.budget``, s) stops it earlier; the
-search then says so, and the result is the best of what was run.
+The predicted e_p: the noise RMS of the periodic Lyapunov prediction plus the *worst* e_p of the
+second half of a *short linear run* — verify's own simulator on the linear model, with the file's
+disturbance, leader motion, start spread (the file's seed) and network, no noise, no loss, no
+actuator limits, on the same event grid at a step up to 10 times the file's ``dt`` (at most
+``COARSE_MAX``) (every event instant stays on the grid; the poles searched are slow, ≤ 2 1/s). The
+worst of the second half, not verify's final-window mean: a slowly varying current makes the
+deterministic error swing over tens of seconds, and a search that scored the final two seconds
+would pick gains whose last window happens to land on a lucky phase. Both terms are the worst
+vehicle's; their sum bounds the RMS of the sum, so the prediction is an upper estimate of verify's
+e_p. Runs are the costly part: candidates are run in order of their noise RMS (a lower bound of the
+objective) and a candidate whose bound reaches the best objective found is not run (``pruned``),
+so no candidate left out could have won.
+
+Refinement
+----------
+The grid's best pole point is then refined by hill-climbing on the finer step ``2^(1/4)``: its 8
+neighbours (a, c) × {2^(−1/4), 1, 2^(1/4)} are screened and run the same way, and the search moves
+to the best of them while one improves, at most ``REFINE_MOVES`` times. The chosen point is
+therefore at least as good as each of its neighbours at the finest step (and as every grid point).
+The budget (``design.budget``, s) stops the search earlier; it then says so, and the result is the
+best of what was run.
 """
 
 from __future__ import annotations
@@ -67,13 +79,17 @@ from ..lmi.channel import Gains
 
 OBSERVER_POLES = tuple(0.025 * 2 ** (k / 2) for k in range(13))  # 1/s: 0.025 … 1.6, steps of √2
 CONTROLLER_POLES = OBSERVER_POLES
-LMI_DECAYS = ((0.0, 0.0), (0.25, 0.1), (0.5, 0.25), (1.0, 0.5), (2.0, 0.5))  # (α_o, α_c), 1/s
+LMI_DECAYS = ((0.0, 0.0), (0.02, 0.02), (0.05, 0.05), (0.1, 0.1), (0.25, 0.1), (0.5, 0.25), (1.0, 0.5),
+              (2.0, 0.5))  # (α_o, α_c), 1/s
 LMI_GAMMA = 0.01
 CONTRACTION = 0.01  # the error must shrink at least this much over verify.duration
 EXCEED = 0.01  # probability per run that the noise-driven input passes its bound (union bound)
 COARSEN = (10, 5, 4, 2)  # step multiples tried for the deterministic run
 COARSE_MAX = 0.02  # s: its largest step (RK4 on loops whose fastest poles, at λ_max, are ~10 1/s)
+REFINE = (2 ** 0.25,)  # the refinement's step factors on (a, c), finer than the grid's √2
+REFINE_MOVES = 6  # moves per step at most
 DOF = ("X", "Y", "Z", "M", "N")
+MOTION = ("surge", "sway", "heave", "pitch", "yaw")  # what each DOF's force or moment drives
 
 
 class NotCertifiedError(UuvsynthError):
@@ -235,14 +251,18 @@ def _quiet(topology):
 
 
 def _run(topology, graphs, gains: Gains, quiet) -> tuple[float, tuple[float, ...]]:
-    """e_p of the deterministic run and the peak |u_k| per DOF over its second half."""
+    """The deterministic run's worst e_p and peak |u_k| per DOF over its second half.
+
+    The worst, not verify's final-window mean: a slowly varying disturbance (a current at 0.1 rad/s,
+    say) makes the error swing over tens of seconds, and the final two seconds may land on a lucky
+    phase that another duration, or another start time, would not.
+    """
     from ..sim.simulation import simulate
-    from .verification import run_metrics
 
     tr = simulate(topology, graphs, gains, model="linear", settings=quiet)
     half = tr.t >= tr.t[-1] / 2
     peak = np.abs(tr.u[half]).max(axis=(0, 1))
-    return run_metrics(tr).e_p, tuple(float(x) for x in peak)
+    return float(tr.series.e_p[half].max()), tuple(float(x) for x in peak)
 
 
 def sigmas(topology) -> float:
@@ -256,6 +276,95 @@ def _limit(topology) -> np.ndarray | None:
     from ..sim.actuators import resolve
 
     return resolve(topology.verify.actuators).accel_limit
+
+
+@dataclass
+class _Search:
+    """What every candidate of one search is judged against (module docstring), and its clock."""
+
+    topology: object
+    graphs: tuple
+    rho_max: float
+    limit: np.ndarray | None
+    sigmas: float
+    quiet: object
+    start: float
+    budget: float
+    complete: bool = True
+
+    def screen(self, c: Candidate) -> Candidate:
+        """ρ_net and the noise prediction (fractions of a second): the constraints that need no run."""
+        from ..certificate.netcert import law_radius, predicted_noise
+
+        if c.status != "ok":
+            return c
+        s = self.topology.verify
+        r = law_radius(self.topology, self.graphs, c.gains, s, "deso")
+        if not (r.rho is not None and r.stable and r.rho <= self.rho_max):
+            return replace(c, status="rho", rho=r.rho)
+        pn = predicted_noise(self.topology, self.graphs, c.gains, s)
+        noise, u_sd = (0.0, (0.0,) * 5) if pn is None else (pn["e_p_rms"], tuple(pn["u_sd"]))
+        c = replace(c, rho=r.rho, noise=noise, u_sd=u_sd, sigmas=self.sigmas)
+        over = self.limit is not None and np.any(self.sigmas * np.asarray(u_sd) > self.limit)
+        return replace(c, status="peak") if over else c
+
+    def fly(self, c: Candidate, best: Candidate | None) -> Candidate:
+        """The deterministic run of a screened candidate, unless its lower bound or the budget rules it out."""
+        if c.status != "ok":
+            return c
+        if best is not None and c.noise >= best.objective:
+            return replace(c, status="pruned")
+        if time.perf_counter() - self.start > self.budget:
+            self.complete = False
+            return replace(c, status="budget")
+        e_p, peak = _run(self.topology, self.graphs, c.gains, self.quiet)
+        c = replace(c, e_p=e_p, det_peak=peak)
+        return replace(c, status="peak") if self.limit is not None and np.any(c.peak > self.limit) else c
+
+
+def _better(c: Candidate, best: Candidate | None) -> bool:
+    return c.status == "ok" and (best is None or c.objective < best.objective)
+
+
+def _grid(search: _Search, analysis) -> list[Candidate]:
+    """The fixed grid, screened, then flown in order of its lower bound (the noise RMS)."""
+    top = search.topology
+    cands = [_pole_candidate(analysis, a, c) for a in OBSERVER_POLES for c in CONTROLLER_POLES]
+    lmi = [top.design] + [replace(top.design, paper_strict=False, observer_decay=ao, controller_decay=ac, gamma=g)
+                          for g in (top.design.gamma, LMI_GAMMA) for ao, ac in LMI_DECAYS]
+    cands += [c for c in (_lmi_candidate(analysis, st) for st in dict.fromkeys(lmi)) if c is not None]
+    cands = [search.screen(c) for c in cands]
+    best = None
+    for k in sorted((k for k, c in enumerate(cands) if c.status == "ok"), key=lambda k: (cands[k].noise, k)):
+        cands[k] = search.fly(cands[k], best)
+        best = cands[k] if _better(cands[k], best) else best
+    return cands
+
+
+def _refine(search: _Search, analysis, cands: list[Candidate]) -> list[Candidate]:
+    """Hill-climb the pole family from the grid's best on the finer steps ``REFINE`` (module docstring):
+    move to the best of the 8 neighbours while one improves, at most ``REFINE_MOVES`` times per step."""
+    def key(c: Candidate) -> tuple[float, float]:
+        return round(c.params["observer_pole"], 12), round(c.params["controller_pole"], 12)
+
+    seen = {key(c) for c in cands if c.family == "poles"}
+    best = min((c for c in cands if c.status == "ok"), key=lambda c: c.objective, default=None)
+    for step in REFINE:
+        for _ in range(REFINE_MOVES):
+            if best is None or best.family != "poles":
+                return cands
+            a, b = best.params["observer_pole"], best.params["controller_pole"]
+            new = [_pole_candidate(analysis, a * step ** i, b * step ** j) for i in (-1, 0, 1) for j in (-1, 0, 1)
+                   if (i, j) != (0, 0)]
+            new = [search.screen(c) for c in new if key(c) not in seen]
+            seen |= {key(c) for c in new}
+            new = [search.fly(c, best) for c in sorted(new, key=lambda c: c.noise if c.noise is not None else math.inf)]
+            cands += new
+            winner = min((c for c in new if _better(c, best)), key=lambda c: c.objective, default=None)
+            if winner is None:
+                break
+            best = winner
+    return cands
 
 
 def design_for_network(topology, analysis=None, *, budget: float | None = None) -> NetworkDesign:
@@ -275,13 +384,7 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
         The file declares no network, or a negative budget.
     """
     from ..certificate.events import hyper_period
-    from ..certificate.netcert import (
-        HYPERPERIOD_LIMIT,
-        law_radius,
-        network_certificate,
-        network_margins,
-        predicted_noise,
-    )
+    from ..certificate.netcert import HYPERPERIOD_LIMIT, network_certificate, network_margins
     from ..graph.spectra import analyze, check_assumptions
 
     s = topology.verify
@@ -295,59 +398,22 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     if analysis is None:
         analysis = analyze(topology)
         check_assumptions(analysis)
-    graphs = analysis.graphs
     steps, _ = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
     period = steps * s.dt
-    rho_max = CONTRACTION ** (period / s.duration)
-    limit = _limit(topology)
-    k = sigmas(topology)
-
-    cands = [_pole_candidate(analysis, a, c) for a in OBSERVER_POLES for c in CONTROLLER_POLES]
-    lmi = [topology.design] + [replace(topology.design, paper_strict=False, observer_decay=ao, controller_decay=ac,
-                                       gamma=g) for g in (topology.design.gamma, LMI_GAMMA) for ao, ac in LMI_DECAYS]
-    cands += [c for c in (_lmi_candidate(analysis, st) for st in dict.fromkeys(lmi)) if c is not None]
-
-    def cheap(c: Candidate) -> Candidate:  # ρ_net and the noise prediction: fractions of a second
-        if c.status != "ok":
-            return c
-        r = law_radius(topology, graphs, c.gains, s, "deso")
-        if not (r.rho is not None and r.stable and r.rho <= rho_max):
-            return replace(c, status="rho", rho=r.rho)
-        pn = predicted_noise(topology, graphs, c.gains, s)
-        noise, u_sd = (0.0, (0.0,) * 5) if pn is None else (pn["e_p_rms"], tuple(pn["u_sd"]))
-        c = replace(c, rho=r.rho, noise=noise, u_sd=u_sd, sigmas=k)
-        return replace(c, status="peak") if limit is not None and np.any(k * np.asarray(u_sd) > limit) else c
-
-    cands = [cheap(c) for c in cands]
-    quiet = _quiet(topology)
-    order = sorted((k for k, c in enumerate(cands) if c.status == "ok"), key=lambda k: (cands[k].noise, k))
-    best, complete = None, True
-    for k in order:
-        c = cands[k]
-        if best is not None and c.noise >= cands[best].objective:
-            cands[k] = replace(c, status="pruned")
-            continue
-        if time.perf_counter() - start > budget:
-            cands[k] = replace(c, status="budget")
-            complete = False
-            continue
-        e_p, peak = _run(topology, graphs, c.gains, quiet)
-        c = replace(c, e_p=e_p, det_peak=peak)
-        if limit is not None and np.any(c.peak > limit):
-            c = replace(c, status="peak")
-        cands[k] = c
-        if c.status == "ok" and (best is None or c.objective < cands[best].objective):
-            best = k
-    if best is None:
-        return NetworkDesign(analysis, tuple(cands), None, None, rho_max, limit, complete,
-                             time.perf_counter() - start, budget, _binding(topology, cands, rho_max, period, limit))
-    cands[best] = replace(cands[best], status="chosen")
-    chosen = cands[best]
-    net = network_certificate(topology, graphs, chosen.gains)
-    net = replace(net, margins=network_margins(topology, graphs, chosen.gains))
-    cert = add_network(chosen.certificate, net)
-    return NetworkDesign(analysis, tuple(cands), chosen, cert, rho_max, limit, complete,
-                         time.perf_counter() - start, budget)
+    search = _Search(topology, analysis.graphs, CONTRACTION ** (period / s.duration), _limit(topology),
+                     sigmas(topology), _quiet(topology), start, budget)
+    cands = _refine(search, analysis, _grid(search, analysis))
+    ok = [k for k, c in enumerate(cands) if c.status == "ok"]
+    if not ok:
+        return NetworkDesign(analysis, tuple(cands), None, None, search.rho_max, search.limit, search.complete,
+                             time.perf_counter() - start, budget,
+                             _binding(topology, cands, search.rho_max, period, search.limit))
+    best = min(ok, key=lambda k: (cands[k].objective, k))
+    cands[best] = chosen = replace(cands[best], status="chosen")
+    net = network_certificate(topology, analysis.graphs, chosen.gains)
+    net = replace(net, margins=network_margins(topology, analysis.graphs, chosen.gains))
+    return NetworkDesign(analysis, tuple(cands), chosen, add_network(chosen.certificate, net), search.rho_max,
+                         search.limit, search.complete, time.perf_counter() - start, budget)
 
 
 def _binding(topology, cands, rho_max: float, period: float, limit) -> str:
@@ -371,8 +437,9 @@ def _binding(topology, cands, rho_max: float, period: float, limit) -> str:
              if c.u_sd is not None]
     worst = min(peaks, key=lambda r: r.max())
     k = int(np.argmax(worst))
+    unit = " m/s²" if k < 3 else " rad/s²"
     return (f"{src}: no certified gains keep the peak input within the actuators' limit: the best reaches "
-            f"{worst[k]:.3g}× the limit on {DOF[k]} ({worst[k] * limit[k]:.3g} of {limit[k]:.3g}); "
+            f"{worst[k]:.3g}× the limit on {MOTION[k]} ({DOF[k]}: {worst[k] * limit[k]:.3g} of {limit[k]:.3g}{unit}); "
             "relax verify.start or the disturbance, or choose stronger actuators")
 
 

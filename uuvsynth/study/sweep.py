@@ -3,7 +3,7 @@
 A sweep file names a topology file and the points to try, as dotted keys of the topology document::
 
     schema: uuvsynth/sweep/1
-    topology: ../../configs/paper_switching_realistic.yaml     # relative to the sweep file
+    topology: ../../configs/paper_switching_remus100.yaml     # relative to the sweep file
     runs: 8                                   # Monte-Carlo realisations per point
     set: {design.paper_strict: false}         # fixed changes, applied before every point
     grid:                                     # every combination, first axis slowest ...
