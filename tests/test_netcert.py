@@ -600,13 +600,13 @@ def test_large_lifted_states_end_in_a_stated_undecided(paper):
 def test_sparse_flows_agree_with_dense(realistic, monkeypatch):
     """Large fleets propagate with the action of the sparse exponential (expm_multiply): on a small one
     forced onto that path, the same ρ_net (both are accurate to ~1e-12 per step; products of ~40)."""
-    from uuvsynth.certificate import netcert
+    from uuvsynth.certificate import netmodel
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
     settings = replace(top.verify, comms=replace(top.verify.comms, extrapolate=True))
     dense = [law_radius(top, graphs, gains, settings, law).rho for law in ("deso", "baseline")]
-    monkeypatch.setattr(netcert, "DENSE_FLOW", 0)
+    monkeypatch.setattr(netmodel, "DENSE_FLOW", 0)
     sparse = [law_radius(top, graphs, gains, settings, law).rho for law in ("deso", "baseline")]
     assert sparse == pytest.approx(dense, rel=1e-8)
 
@@ -623,12 +623,12 @@ def test_matrix_free_radius_agrees_with_dense(realistic, monkeypatch, stable):
     """The matrix-free path (ARPACK on the period map's action), forced onto the 4-follower realistic
     loop: the dense ρ_net within ARPACK's relative tolerance (ARNOLDI_TOL = 1e-6; 1e-5 allowed), on a
     stable and an unstable design, and only the stable one below 1 − ARNOLDI_MARGIN."""
-    from uuvsynth.certificate import netcert
+    from uuvsynth.certificate import netperiod
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0) if stable else uuvsynth.design(top).synthesis.gains
     dense = law_radius(top, graphs, gains, top.verify)
-    monkeypatch.setattr(netcert, "DENSE_LIFTED", 0)
+    monkeypatch.setattr(netperiod, "DENSE_LIFTED", 0)
     free = law_radius(top, graphs, gains, top.verify, budget=60)
     assert dense.method == "dense" and free.method == "Arnoldi"
     assert free.rho == pytest.approx(dense.rho, rel=1e-5)

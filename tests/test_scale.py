@@ -12,11 +12,11 @@ import pytest
 import scipy.sparse as sp
 from click.testing import CliRunner
 
-from uuvsynth.certificate import periodic
+from uuvsynth.certificate import arnoldi, periodic
 from uuvsynth.certificate.recertify import Deployed, certify_analysis
 from uuvsynth.cli.commands import main
 from uuvsynth.errors import SpectrumError
-from uuvsynth.graph import spectra
+from uuvsynth.graph import extremes, spectra
 from uuvsynth.graph.kernel import gershgorin
 from uuvsynth.graph.spectra import analyze, extreme_eigenvalues
 from uuvsynth.graph.topology import blocks, topology_graphs
@@ -49,8 +49,8 @@ def test_sparse_extremes_bound_the_dense_spectrum(top, thin, monkeypatch):
     """λ_min is a lower bound within the stated gap of eigvalsh's; λ_max is eigvalsh's to 1e-6 or
     Gershgorin's bound above it — for pinned and unpinned components, by both sparse routes."""
     if not thin:
-        monkeypatch.setattr(spectra, "ENVELOPE_LIMIT", 0)  # force the Lanczos route
-        monkeypatch.setattr(spectra, "FACTOR_FLOPS", 0)
+        monkeypatch.setattr(extremes, "ENVELOPE_LIMIT", 0)  # force the Lanczos route
+        monkeypatch.setattr(extremes, "FACTOR_FLOPS", 0)
     unpinned = parse_topology({"followers": top.n_followers, "modes": {"m": {"edges": [
         [i + 1, j + 1, w] for i, j, w in top.modes[0].edges]}, "n": {"leader": [1]}}, "schedule": {"dwell": 1.0}},
         "u.yaml")
@@ -64,7 +64,7 @@ def test_sparse_extremes_bound_the_dense_spectrum(top, thin, monkeypatch):
             rounding = 10 * H.shape[0] * np.finfo(float).eps * lam[-1]  # eigvalsh's own accuracy
             assert low <= exact_low + rounding
             # the stated gap: verified bound ≥ (1 − gap) λ_min, by both routes
-            gap = spectra.VERIFY_GAP if pinned else spectra.LAPLACIAN_GAP
+            gap = extremes.VERIFY_GAP if pinned else extremes.LAPLACIAN_GAP
             assert exact_low - low <= gap * exact_low + rounding
             assert abs(high - lam[-1]) <= 1e-6 * lam[-1] or lam[-1] <= high == gershgorin(H)
 
@@ -98,13 +98,13 @@ def test_random_geometric_lambda_min_is_verified_within_the_gap(dim, degree, n, 
     Ritz vector fell 1e-5 (3-D) to 5 % (2-D, degree 5, 5,000) below, and below zero (2-D, degree 5,
     10,000: −0.0229 for 7.88e-4)."""
     if not thin:
-        monkeypatch.setattr(spectra, "ENVELOPE_LIMIT", 0)
-        monkeypatch.setattr(spectra, "FACTOR_FLOPS", 0)
+        monkeypatch.setattr(extremes, "ENVELOPE_LIMIT", 0)
+        monkeypatch.setattr(extremes, "FACTOR_FLOPS", 0)
     _, H = rgg(n, degree, dim)
     true, accuracy = shift_invert_lowest(H)
     low, _ = extreme_eigenvalues(H, True)
     assert 0 < low <= true * (1 + accuracy)
-    assert true - low <= (spectra.VERIFY_GAP + accuracy) * true
+    assert true - low <= (extremes.VERIFY_GAP + accuracy) * true
 
 
 def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path):
@@ -113,9 +113,9 @@ def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_pa
     VERIFY_GAP below shift-invert Lanczos on the whole H."""
     import yaml
 
-    monkeypatch.setattr(spectra, "ENVELOPE_LIMIT", 0)  # the wide route, as at 10⁵ followers
+    monkeypatch.setattr(extremes, "ENVELOPE_LIMIT", 0)  # the wide route, as at 10⁵ followers
 
-    monkeypatch.setattr(spectra, "FACTOR_FLOPS", 0)
+    monkeypatch.setattr(extremes, "FACTOR_FLOPS", 0)
     path = tmp_path / "sparse.yaml"
     radius = float(np.sqrt(5 / (1e4 * np.pi)))
     path.write_text(f"followers: 10000\ngenerate: {{graph: random-geometric, range: {radius!r}, "
@@ -124,16 +124,16 @@ def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_pa
     assert result.exit_code == 0, result.output
     lambda0 = yaml.safe_load((tmp_path / "g.yaml").read_text())["lambda0"]
     true, accuracy = shift_invert_lowest(sp.csr_matrix(topology_graphs(load_topology(path))[0].H))
-    assert 0 < lambda0 <= true * (1 + accuracy) and true - lambda0 <= (spectra.VERIFY_GAP + accuracy) * true
+    assert 0 < lambda0 <= true * (1 + accuracy) and true - lambda0 <= (extremes.VERIFY_GAP + accuracy) * true
 
 
 def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypatch, tmp_path):
     """Conjugate gradients cut to one step cannot close the certificate: `design` exits 3 naming
     the failed bound, and never reports a negative λ0."""
-    monkeypatch.setattr(spectra, "ENVELOPE_LIMIT", 0)
-    monkeypatch.setattr(spectra, "FACTOR_FLOPS", 0)
+    monkeypatch.setattr(extremes, "ENVELOPE_LIMIT", 0)
+    monkeypatch.setattr(extremes, "FACTOR_FLOPS", 0)
     monkeypatch.setattr(spectra, "SPECTRUM_LIMIT", 50)
-    monkeypatch.setattr(spectra, "CG_STEPS", 1)
+    monkeypatch.setattr(extremes, "CG_STEPS", 1)
     _, H = rgg(400, 8, 3)
     with pytest.raises(SpectrumError, match="λ_min not verified"):
         extreme_eigenvalues(H, True)
@@ -151,14 +151,14 @@ def test_certificates_fail_above_the_true_value(monkeypatch):
     with H x > σ x, and the inertia of L − σI shows two negative pivots."""
     _, H = rgg(400, 8, 3)
     lam = np.linalg.eigvalsh(H.toarray())
-    solve = spectra._shifted_solver(H, None)
-    monkeypatch.setattr(spectra, "VERIFY_ROUNDS", 1)  # no retry from the certificate's Rayleigh quotient
+    solve = extremes._shifted_solver(H, None)
+    monkeypatch.setattr(extremes, "VERIFY_ROUNDS", 1)  # no retry from the certificate's Rayleigh quotient
     with pytest.raises(SpectrumError, match="λ_min not verified"):
-        spectra._pinned_bound(H, float(np.mean(lam[:2])) / (1 - spectra.VERIFY_SHIFT), solve, "test")
+        extremes._pinned_bound(H, float(np.mean(lam[:2])) / (1 - extremes.VERIFY_SHIFT), solve, "test")
     Lap = H - sp.diags(np.asarray(H.sum(axis=1)).ravel())  # drop the pins: a connected Laplacian
     mu = float(np.mean(np.linalg.eigvalsh(Lap.toarray())[1:3]))
     with pytest.raises(SpectrumError, match="2 negative pivots"):
-        spectra._laplacian_bound(Lap.tocsr(), mu / (1 - spectra.VERIFY_SHIFT), "test")
+        extremes._laplacian_bound(Lap.tocsr(), mu / (1 - extremes.VERIFY_SHIFT), "test")
 
 
 def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
@@ -171,7 +171,7 @@ def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
     lam = np.linalg.eigvalsh(Lap.toarray())
     for k in (1, 2, 5, 40, lam.size):
         sigma = (lam[k - 1] + lam[k]) / 2 if k < lam.size else lam[-1] + 1.0
-        lu = spectra._factor((Lap - sigma * sp.identity(lam.size)).tocsr())
+        lu = extremes._factor((Lap - sigma * sp.identity(lam.size)).tocsr())
         assert np.array_equal(lu.perm_r, lu.perm_c)
         assert int(np.sum(lu.U.diagonal() < 0)) == k
 
@@ -218,7 +218,7 @@ def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
     assert dense.method == "dense" and modal.method == "modal Arnoldi"
     # ARPACK is asked for ARNOLDI_TOL relative accuracy; the margin covers a hundred times that
     for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * periodic.ARNOLDI_TOL * max(x, 1e-300)
+        assert abs(x - y) <= 10 * arnoldi.ARNOLDI_TOL * max(x, 1e-300)
     assert modal.limit == 1.0 - periodic.ARNOLDI_MARGIN < dense.limit
 
 

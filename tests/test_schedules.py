@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from uuvsynth.certificate import arnoldi, periodic
 from uuvsynth.certificate import checks as certificate
-from uuvsynth.certificate import periodic
 from uuvsynth.certificate.checks import HINT_COMPONENTS, dwell_hint
 from uuvsynth.graph.spectra import analyze
 from uuvsynth.io.config import parse_topology
@@ -97,15 +97,15 @@ def test_verified_pair_above_one_on_a_normal_matrix():
     """ρ = 1.1 is found with its residual; ρ just below 1 (and just above, inside the margin) is not."""
     rng = np.random.default_rng(4)
     Q = np.linalg.qr(rng.standard_normal((300, 300)))[0]
-    for top, expect in ((1.1, True), (1 - 1e-3, False), (1 + 0.5 * periodic.ARNOLDI_MARGIN, False)):
+    for top, expect in ((1.1, True), (1 - 1e-3, False), (1 + 0.5 * arnoldi.ARNOLDI_MARGIN, False)):
         lam = np.r_[top, rng.uniform(-0.9, 0.9, 299)]
         Phi = Q @ np.diag(lam) @ Q.T
-        found = periodic._verified_above_one(lambda x, P=Phi: P @ x, 300, rng.standard_normal(300))
+        found = arnoldi._verified_above_one(lambda x, P=Phi: P @ x, 300, rng.standard_normal(300))
         assert (found is not None) == expect
         if found:
             mu, r = found
             # normal Φ: the r-pseudospectrum is the r-neighbourhood of the spectrum
-            assert abs(mu - top) <= r + 1e-12 and r <= periodic.ARNOLDI_TOL * mu
+            assert abs(mu - top) <= r + 1e-12 and r <= arnoldi.ARNOLDI_TOL * mu
 
 
 def arpack_never_converges(monkeypatch):
@@ -144,7 +144,7 @@ def test_early_stop_decides_only_above_one(monkeypatch):
     above = periodic.monodromy(analyze(ladder(10, 1.0)), L_s, K_s)
     assert "stopped early" in above.method and above.rho_obs > 1 and dense[1.0].rho_obs > 1
     # 60 unknowns: the probe's Krylov space is all of it, so its Ritz value is dense ρ to rounding
-    assert above.rho_obs == pytest.approx(dense[1.0].rho_obs, rel=10 * periodic.ARNOLDI_TOL)
+    assert above.rho_obs == pytest.approx(dense[1.0].rho_obs, rel=10 * arnoldi.ARNOLDI_TOL)
     below = periodic.monodromy(analyze(ladder(10, near)), L_s, K_s)
     assert dense[near].rho_obs < 1 and np.isnan(below.rho_obs)
     assert not below.rho_obs < below.limit  # not certified
@@ -168,4 +168,4 @@ def test_modal_monodromy_equals_dense_on_an_uncertifiable_200_follower_schedule(
     assert dense.method == "dense" and modal.method.startswith("modal Arnoldi")
     assert dense.rho_obs > 1
     for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * periodic.ARNOLDI_TOL * x  # ARPACK's requested accuracy, with room
+        assert abs(x - y) <= 10 * arnoldi.ARNOLDI_TOL * x  # ARPACK's requested accuracy, with room
