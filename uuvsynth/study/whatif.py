@@ -20,119 +20,29 @@ failure. :func:`what_if_redesign` asks "is this topology N-1 securable if we red
 failure?": for every failure the whole design pipeline on the degraded topology (analysis, LMIs
 with the file's design settings, certificate), one LMI solve per distinct λ₀ — a design depends on
 the topology only through λ₀, and the compiled cvxpy problem is re-used across λ₀ (DPP).
+
+The failures and their results, shared by both readings, are in :mod:`uuvsynth.study.failures`;
+the redesign reading in :mod:`uuvsynth.study.redesign`. Both are importable from here.
 """
 
 from __future__ import annotations
 
-import itertools
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..certificate.periodic import Monodromy
-from ..certificate.recertify import (
-    Deployed,
-    GainsCertificate,
-    certify_analysis,
-    certify_gains,
-    failed,
-)
-from ..errors import ConfigError, InfeasibleError, SolverError
-from ..graph.topology import assumption_message, topology_graphs
-from ..io.config import DesignSettings, Mode, Topology
+from ..certificate.recertify import Deployed
+from ..graph.topology import topology_graphs
+from ..io.config import Topology
 from ..lmi.channel import decays_at_least, interval_decay
+from .failures import Failure, FailureResult, _check_size, _exact, _pair_cases, _ranked, _Verdict, failures_of, without
+from .redesign import SAME_LAMBDA0, Redesign, what_if_redesign
 
-if TYPE_CHECKING:
-    from ..lmi.synthesis import Synthesis
+# Importable from here: the API of both readings, wherever each piece is defined.
+__all__ = ["EXACT_LIMIT", "SAME_LAMBDA0", "Failure", "FailureResult", "Redesign", "WhatIf", "failures_of", "what_if",
+           "what_if_redesign", "without"]
 
 EXACT_LIMIT = 64  # followers: up to this many (or with a schedule) every failure is re-certified exactly
-PAIRS_LIMIT = 2000  # --pairs: every pair up to this many, a seeded sample of this many beyond
-PAIRS_SEED = 0
-FLEET_LIMIT = 2000  # followers: what-if re-certifies once per link, pin and vehicle — quadratic beyond
-# Degraded topologies whose λ₀ lie within this (relative) of a group's least share one design, posed at
-# that least λ₀: the LMI at λ₀ holds at every λ ≥ λ₀ (the −2λS term only helps, S ≽ 0), so nothing is
-# lost, and symmetric losses — equal spectra up to rounding — cost one solve.
-SAME_LAMBDA0 = 1e-9
-
-
-@dataclass(frozen=True)
-class Failure:
-    """One loss: ``kind`` is ``link`` (``nodes`` = its two ends), ``pin`` or ``vehicle``; ``mode`` is
-    the mode it happens in (None for a vehicle: it leaves every mode)."""
-
-    kind: str
-    nodes: tuple[str, ...]
-    mode: str | None = None
-
-    @property
-    def label(self) -> str:
-        where = f" in {self.mode}" if self.mode is not None and self.mode != "fixed" else ""
-        if self.kind == "link":
-            return f"link {self.nodes[0]}–{self.nodes[1]}{where}"
-        return f"{self.kind} {self.nodes[0]}{where}"
-
-
-@dataclass(frozen=True)
-class FailureResult:
-    """A failure (or pair) and its re-certification.
-
-    Attributes
-    ----------
-    failures : tuple of Failure
-    lambda0 : float
-        Smallest positive structure eigenvalue after the loss.
-    unreachable : tuple of str
-        Followers the leader no longer reaches (the assumption fails when any).
-    certified : bool
-    decay_obs, decay_ctl : float or None
-        Achieved decay rates (1/s); a lower bound over ``[λ_min, λ_max]`` on the fast route.
-    monodromy : Monodromy or None
-    reasons : tuple of str
-    margin : float
-        The least margin (1/s) that ranks the failure; −inf when no gains were designed for it.
-    synthesis : Synthesis or None
-        With :func:`what_if_redesign`: the design for the degraded topology (None when the
-        assumption fails or the LMIs are infeasible); None for given gains.
-    """
-
-    failures: tuple[Failure, ...]
-    lambda0: float
-    unreachable: tuple[str, ...]
-    certified: bool
-    decay_obs: float | None
-    decay_ctl: float | None
-    monodromy: Monodromy | None
-    reasons: tuple[str, ...]
-    margin: float
-    synthesis: Synthesis | None = None
-
-    @property
-    def label(self) -> str:
-        return " + ".join(f.label for f in self.failures)
-
-    @property
-    def severity(self) -> tuple:
-        """Sort key, most severe first."""
-        return (0 if self.unreachable else 1 if not self.certified else 2, self.margin, self.label)
-
-
-class _Verdict:
-    """N-1 verdict over the single failures: 0 when every one is certified, else 1."""
-
-    singles: tuple[FailureResult, ...]
-
-    @property
-    def broken(self) -> tuple[FailureResult, ...]:
-        return tuple(r for r in self.singles if not r.certified)
-
-    @property
-    def secure(self) -> bool:
-        return not self.broken
-
-    @property
-    def exit_code(self) -> int:
-        return 0 if self.secure else 1
 
 
 @dataclass(frozen=True)
@@ -146,87 +56,6 @@ class WhatIf(_Verdict):
     pairs: tuple[FailureResult, ...] | None
     pairs_total: int  # double failures there are (``pairs`` holds a seeded sample when fewer)
     reading = "gains"
-
-
-@dataclass(frozen=True)
-class Redesign(_Verdict):
-    """Every single failure (and with ``pairs`` every double one), each with gains designed for the
-    degraded topology, ranked: ``exit_code`` is 0 when every single failure has a certified design
-    (N-1 securable by redesign), else 1.
-
-    Attributes
-    ----------
-    settings : DesignSettings
-        What every design was asked (the topology's ``design:`` section unless overridden).
-    designs : int
-        LMI syntheses solved: one per distinct λ₀ (``SAME_LAMBDA0``).
-    """
-
-    topology: Topology
-    settings: DesignSettings
-    singles: tuple[FailureResult, ...]
-    pairs: tuple[FailureResult, ...] | None
-    pairs_total: int
-    designs: int
-    reading = "redesign"
-
-    @staticmethod
-    def verdict(r: FailureResult) -> str:
-        """``certified``; ``unreachable`` (Assumption 2/3 fails: no gains can help); ``infeasible``
-        (no gains from the LMIs with these settings); ``not certified`` (designed, a check fails)."""
-        if r.certified:
-            return "certified"
-        if r.unreachable:
-            return "unreachable"
-        return "infeasible" if r.synthesis is None else "not certified"
-
-
-def failures_of(top: Topology) -> list[Failure]:
-    """Every single link loss (each edge of each mode), pin loss and vehicle loss."""
-    names = top.followers
-    out = [Failure("link", (names[i], names[j]), m.name) for m in top.modes for i, j, _ in m.edges]
-    out += [Failure("pin", (names[i],), m.name) for m in top.modes for i, _ in m.pins]
-    if top.n_followers > 1:
-        out += [Failure("vehicle", (name,)) for name in names]
-    return out
-
-
-def without(top: Topology, failures) -> Topology:
-    """The topology after the given losses (vehicles leave with their links from every mode)."""
-    gone = {f.nodes[0] for f in failures if f.kind == "vehicle"}
-    keep = [i for i, name in enumerate(top.followers) if name not in gone]
-    index = {old: new for new, old in enumerate(keep)}
-    lost_links = {(f.mode, frozenset(f.nodes)) for f in failures if f.kind == "link"}
-    lost_pins = {(f.mode, f.nodes[0]) for f in failures if f.kind == "pin"}
-    names = top.followers
-    modes = []
-    for m in top.modes:
-        edges = tuple((index[i], index[j], w) for i, j, w in m.edges
-                      if i in index and j in index and (m.name, frozenset((names[i], names[j]))) not in lost_links)
-        pins = tuple((index[i], w) for i, w in m.pins if i in index and (m.name, names[i]) not in lost_pins)
-        modes.append(Mode(m.name, edges, pins))
-    label = " + ".join(f.label for f in failures)
-    return replace(top, followers=tuple(names[i] for i in keep), modes=tuple(modes),
-                   formation=tuple(top.formation[i] for i in keep), source=f"{top.source} without {label}")
-
-
-def _margin(cert: GainsCertificate) -> float:
-    parts = [np.inf]
-    if cert.decay_obs is not None:
-        parts += [cert.decay_obs - cert.alpha_o, cert.decay_ctl - cert.alpha_c]
-    if cert.monodromy is not None:
-        parts += [-cert.monodromy.rate_obs, -cert.monodromy.rate_ctl]
-    return float(min(parts))
-
-
-def _from_certificate(failures, cert: GainsCertificate) -> FailureResult:
-    return FailureResult(tuple(failures), cert.lambda0, cert.unreachable, cert.certified and not cert.unreachable,
-                         cert.decay_obs, cert.decay_ctl, cert.monodromy, cert.reasons, _margin(cert))
-
-
-def _exact(top: Topology, deployed: Deployed, cases) -> list[FailureResult]:
-    certs = certify_gains(deployed, [without(top, case) for case in cases])
-    return [_from_certificate(case, cert) for case, cert in zip(cases, certs)]
 
 
 def _secular_min(lam: np.ndarray, z: np.ndarray, w: np.ndarray, iterations: int = 80) -> np.ndarray:
@@ -406,133 +235,3 @@ def what_if(topology: Topology, deployed: Deployed, pairs: bool = False) -> What
         cases, total = _pair_cases(topology, singles)
         pair_results = _ranked(_exact(topology, deployed, cases))
     return WhatIf(topology, deployed, _ranked(single_results), pair_results, total)
-
-
-def _check_size(topology: Topology) -> None:
-    if topology.n_followers > FLEET_LIMIT:
-        raise ConfigError(f"{topology.source}: followers: what-if handles fleets of up to {FLEET_LIMIT:,} followers "
-                          f"(one re-certification per link, pin and vehicle), this one has {topology.n_followers:,}; "
-                          "`uuvsynth certify --gains` re-certifies a changed topology directly")
-
-
-def _ranked(results) -> tuple[FailureResult, ...]:
-    return tuple(sorted(results, key=lambda r: r.severity))
-
-
-def _pair_cases(topology: Topology, singles: list[Failure]) -> tuple[list[tuple[Failure, Failure]], int]:
-    """Every pair of single failures up to ``PAIRS_LIMIT``, a seeded sample beyond; and how many there are."""
-    combos = list(itertools.combinations(range(len(singles)), 2))
-    total = len(combos)
-    if total > PAIRS_LIMIT:
-        pick = np.random.default_rng(PAIRS_SEED).choice(total, PAIRS_LIMIT, replace=False)
-        combos = [combos[k] for k in np.sort(pick)]
-    cases = [(singles[a], singles[b]) for a, b in combos]
-    return [c for c in cases if not (c[0].kind == c[1].kind == "vehicle" and topology.n_followers == 2)], total
-
-
-def _same_lambda0(lam: list[float]) -> list[list[int]]:
-    """Indices grouped by λ₀: sorted, a group holds the λ₀ within ``SAME_LAMBDA0`` of its least."""
-    groups: list[list[int]] = []
-    for k in sorted(range(len(lam)), key=lam.__getitem__):
-        if groups and lam[k] <= lam[groups[-1][0]] * (1 + SAME_LAMBDA0):
-            groups[-1].append(k)
-        else:
-            groups.append([k])
-    return groups
-
-
-def _no_design(case, analysis, reason: str) -> FailureResult:
-    a = analysis.assumption
-    return FailureResult(tuple(case), analysis.lambda0, a.unreachable, False, None, None, None, (reason,), -np.inf)
-
-
-def _certified(case, analysis, syn: Synthesis, checks) -> FailureResult:
-    """The design certificate of ``syn`` on a degraded topology: its LMI checks and the numbers."""
-    s = syn.settings
-    cert = certify_analysis(analysis, Deployed(syn.gains, s.alpha_o, s.alpha_c, "redesigned"))
-    reasons = failed(checks) + cert.reasons
-    r = _from_certificate(case, cert)
-    return replace(r, certified=r.certified and not reasons, reasons=reasons, synthesis=syn)
-
-
-def _redesigned(topology: Topology, settings: DesignSettings, cases) -> tuple[list[FailureResult], int]:
-    """Design and certify every degraded topology, one synthesis per distinct λ₀; and how many there were.
-
-    When a degraded topology's own design fails a check of the numbers (a schedule's monodromy),
-    the designs for smaller λ₀ are tried, nearest first: each meets every LMI at this λ₀ too (with
-    larger gains), so the answer "no certified design" is given only when none of them certifies.
-    """
-    from ..certificate.checks import synthesis_checks  # cvxpy only on this path
-    from ..graph.spectra import analyze
-    from ..lmi.synthesis import synthesize
-
-    analyses = [analyze(replace(without(topology, case), design=settings)) for case in cases]
-    out: list[FailureResult | None] = [None] * len(cases)
-    reachable = []
-    for k, a in enumerate(analyses):
-        if a.assumption.holds:
-            reachable.append(k)
-        else:  # a property of the topology: no gains can help
-            out[k] = _no_design(cases[k], a, assumption_message(a.topology, a.assumption.unreachable))
-    groups = [[reachable[i] for i in g] for g in _same_lambda0([analyses[k].lambda0 for k in reachable])]
-    sound: list[tuple[Synthesis, list]] = []  # designs whose LMI checks pass, by increasing λ₀
-    for group in groups:
-        first = analyses[group[0]]
-        try:
-            syn = synthesize(first.lambda0, settings, switching=topology.switching)
-        except InfeasibleError as exc:  # with these settings; other settings may still succeed
-            for k in group:
-                out[k] = _no_design(cases[k], analyses[k], f"{analyses[k].topology.source}: {exc}")
-            continue
-        except SolverError as exc:  # the tool failed, not the topology: an error that names the case
-            raise SolverError(f"{first.topology.source}: {exc}") from None
-        checks, _ = synthesis_checks(syn, first.topology.source)
-        for k in group:
-            r = _certified(cases[k], analyses[k], syn, checks)
-            if not r.certified and not failed(checks):
-                tried = (_certified(cases[k], analyses[k], *other) for other in reversed(sound))
-                r = next((alt for alt in tried if alt.certified), None) or replace(
-                    r, reasons=r.reasons + (f"nor do the {len(sound)} designs for smaller λ0 certify it",))
-            out[k] = r
-        if not failed(checks):
-            sound.append((syn, checks))
-    return out, len(groups)
-
-
-def what_if_redesign(topology: Topology, settings: DesignSettings | None = None, pairs: bool = False) -> Redesign:
-    """Design new gains for every degraded topology and certify them: is ``topology`` N-1
-    securable by redesign?
-
-    For each single failure (and, with ``pairs``, double ones) the degraded topology gets the whole
-    design pipeline — analysis, the LMIs at its λ₀, the certificate (LMI residuals and the
-    certificate from the numbers) — except that degraded topologies with the same λ₀ share one
-    synthesis. A failure has no certified design when the leader no longer reaches every follower
-    (no gains can help), when the LMIs are infeasible at its λ₀ with ``settings``, or when the
-    designed gains fail a check (a switching schedule's monodromy, say) and so do the designs for
-    every smaller λ₀ of the run (which meet its LMIs too, with larger gains).
-
-    Parameters
-    ----------
-    topology : Topology
-        The nominal topology.
-    settings : DesignSettings, optional
-        Overrides the topology's ``design:`` section, for every design.
-    pairs : bool
-        Also every pair of single failures, up to ``PAIRS_LIMIT`` (a seeded sample beyond).
-
-    Raises
-    ------
-    SolverError
-        A solver failed on a design (a failure of the tool, never a verdict on the topology).
-    """
-    _check_size(topology)
-    settings = settings or topology.design
-    singles = failures_of(topology)
-    single_results, designs = _redesigned(topology, settings, [(f,) for f in singles])
-    pair_results, total = None, 0
-    if pairs:
-        cases, total = _pair_cases(topology, singles)
-        results, more = _redesigned(topology, settings, cases)
-        pair_results, designs = _ranked(results), designs + more
-    return Redesign(topology, settings, _ranked(single_results), pair_results, total, designs)
-
