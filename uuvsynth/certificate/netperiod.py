@@ -3,7 +3,7 @@
 The period map is applied to blocks of vectors: to the identity (dense ρ by ``eigvals``) for lifted
 states up to ``DENSE_LIFTED``, to single vectors for ARPACK above it (long delays: many samples in
 flight), within a time budget ``BUDGET`` that ends in a stated "undecided" rather than a hang. An
-Arnoldi ρ must stay below ``1 − ARNOLDI_MARGIN`` (the monodromy's rule, :mod:`uuvsynth.certificate.periodic`).
+Arnoldi ρ must stay below ``1 − ARNOLDI_MARGIN`` (the monodromy's rule, :mod:`uuvsynth.certificate.arnoldi`).
 A hyper-period longer than ``HYPERPERIOD_LIMIT`` steps is refused, naming the rates that would fit.
 """
 
