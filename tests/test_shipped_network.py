@@ -56,7 +56,7 @@ def test_shipped_gains_are_certified_for_the_network_by_an_independent_computati
     assert rho ** (s.duration / (brute.period * s.dt)) <= 0.01  # a 100-fold contraction over the run
     r = CliRunner().invoke(main, ["certify", "--gains", str(GAINS), str(REALISTIC), "--json"])
     assert r.exit_code == 0, r.output
-    net = json.loads(r.stdout)[0]["certificate"]["network"]
+    net = json.loads(r.stdout)[0]["network"]
     # The tool's ρ_net against the brute force, to the rounding of a 1000-step product (as test_netcert).
     assert net["certified"] and net["rho"] == pytest.approx(rho, rel=1e-7)
 

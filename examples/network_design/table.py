@@ -2,9 +2,11 @@
 
     python examples/network_design/table.py [--runs N]
 
-For the realistic network (realistic_bluerov2.yaml) and the harsher one (harsh_network.yaml), each
+For the realistic network (configs/paper_switching_realistic.yaml) and the harsher one
+(harsh_network.yaml), each
 design: ρ_net per hyper-period, the delay and broadcast-rate margins, the predicted e_p (noise RMS
-of the periodic Lyapunov prediction + the noise-free linear run, as the search scores it; "—" when
+of the periodic Lyapunov prediction + the noise-free linear run's worst over its second half, as
+the search scores it; "—" when
 ρ_net ≥ 1), then N seeded realisations of the file's scenario on both models (noise, 5 % loss,
 current, BlueROV2 Heavy limits): e_p median and p95 (worst model), the peak force |X|, |Y|, |Z| of
 the vehicle model and the largest saturated fraction of the run (a design with ρ_net ≥ 1: one
@@ -28,6 +30,7 @@ from uuvsynth.report.certification import margins_document, read_gains
 from uuvsynth.study.netdesign import _quiet, _run, design_for_network
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
 
 
 def monte_carlo(top, gains, runs: int) -> tuple[str, str, str, str]:
@@ -66,21 +69,22 @@ def row(name: str, top, graphs, gains, runs: int) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=10)
-    ap.add_argument("files", nargs="*", default=["realistic_bluerov2.yaml", "harsh_network.yaml"])
+    ap.add_argument("files", nargs="*", default=[str(ROOT / "configs" / "paper_switching_realistic.yaml"),
+                                                 str(HERE / "harsh_network.yaml")])
     args = ap.parse_args()
     runs = args.runs
     print(f"| design | ρ_net | delay (s) / broadcast-rate (Hz) margin | predicted e_p (m) | MC e_p median (m) "
           f"| MC e_p p95 (m) | peak force (N) | saturated |  ({runs} runs, both models)")
     print("|---|---|---|---|---|---|---|---|")
     for file in args.files:
-        top = uuvsynth.load_topology(HERE / file)
+        top = uuvsynth.load_topology(file)
         analysis = uuvsynth.analyze(top)
-        print(f"| **{file}** | | | | | | | |")
+        print(f"| **{Path(file).name}** | | | | | | | |")
         for name, kw in {"paper default (α_o = 2, α_c = 0.5, γ = 1)": {"paper_strict": False, "gamma": 1.0},
                          "paper-strict, γ = 0.01": {"paper_strict": True, "gamma": 0.01}}.items():
             d = uuvsynth.design(top, uuvsynth.override_design(top.design, for_network=False, **kw))
             print(row(name, top, analysis.graphs, d.gains, runs), flush=True)
-        saved = HERE / file.replace(".yaml", ".gains.json")  # `uuvsynth design FILE -o` (minutes under load)
+        saved = Path(file).with_suffix(".gains.json")  # `uuvsynth design FILE -o` (minutes under load)
         if saved.exists():
             gains, chosen = read_gains(saved).deployed.gains, read_yaml(saved)[0]["search"]["chosen"]
             what = f"{chosen['family']}: a = {chosen['observer_pole']:.3g}, c = {chosen['controller_pole']:.3g}"
