@@ -21,8 +21,8 @@ from ..graph.topology import brief
 from ..lmi.channel import lift
 from ..lmi.synthesis import LmiResult, Synthesis, lmi_matrix
 from .netcert import NetworkCertificate
-from .periodic import Monodromy, dwell_map, reuse_factors
-from .recertify import Check, Deployed, certify_analysis, failed
+from .periodic import DwellMap, Monodromy, dwell_map, reuse_factors
+from .recertify import Check, CheckKind, Deployed, certify_analysis, failed
 
 LIFT_TOL = 1e-6  # relative deviation allowed between the full-formulation gains and L_s ⊗ I_5
 
@@ -70,8 +70,9 @@ def _lmi_checks(r: LmiResult) -> list[Check]:
     pd = float(np.linalg.eigvalsh(r.Y)[0])
     sym = "P" if r.name == "observer" else "X"
     return [
-        Check(f"{sym} positive definite", pd, 0.0, pd > 0, f"smallest eigenvalue of {sym}"),
-        Check(f"{label} residual", worst, -r.margin / 2, worst <= -r.margin / 2,
+        Check(CheckKind.POSITIVE_DEFINITE, f"{sym} positive definite", pd, 0.0, pd > 0,
+              f"smallest eigenvalue of {sym}"),
+        Check(CheckKind.LMI_RESIDUAL, f"{label} residual", worst, -r.margin / 2, worst <= -r.margin / 2,
               "largest eigenvalue of the balanced LMI matrix rebuilt in NumPy"),
     ]
 
@@ -82,7 +83,7 @@ def _lift_checks(syn: Synthesis) -> list[Check]:
     out = []
     for name, full, chan in (("L", syn.L, syn.L_s[:, None]), ("K", syn.K, syn.K_s[None, :])):
         dev = float(np.linalg.norm(full - lift(chan)) / np.linalg.norm(full))
-        out.append(Check(f"full {name} equals {name}_s ⊗ I_5", dev, LIFT_TOL, dev <= LIFT_TOL,
+        out.append(Check(CheckKind.LIFT, f"full {name} equals {name}_s ⊗ I_5", dev, LIFT_TOL, dev <= LIFT_TOL,
                          "relative Frobenius deviation"))
     return out
 
@@ -133,7 +134,8 @@ def certify(analysis: Analysis, syn: Synthesis) -> Certificate:
 
 
 SUGGEST = "`uuvsynth analyze {file} --suggest 3` proposes links or pins that raise it"
-DWELL_GRID = 200  # common dwell times the hint of a failed monodromy scans (coarse to fine) ...
+DWELL_GRID = 200  # common dwell times a schedule's dwell-time map scans (coarse to fine) ...
+DWELL_RANGE = (0.02, 4.0)  # ... from 0.02 s to 4 s or four times the longest dwell, whichever is longer (s) ...
 HINT_BUDGET = 10.0  # ... within this many seconds (s); a search cut short says so
 HINT_COMPONENTS = 4  # unreached components named per mode in a hint; more are summarised
 
@@ -161,11 +163,23 @@ def _unreached(mode) -> str | None:
             f"{named(big[0])}, others e.g. {', '.join(named(c) for c in big[1:3])}")
 
 
+def dwell_grid(dwell) -> np.ndarray:
+    """The common dwell times (s) a schedule's map scans, shape ``(DWELL_GRID,)``: ``DWELL_RANGE``,
+    stretched to four times the schedule's longest ``dwell`` (s) so that its own dwells lie inside."""
+    lo, hi = DWELL_RANGE
+    return np.linspace(lo, max(hi, 4 * max(dwell)), DWELL_GRID)
+
+
+def schedule_dwell_map(analysis: Analysis, L_s: np.ndarray, K_s: np.ndarray, budget: float = HINT_BUDGET) -> DwellMap:
+    """The dwell-time map of the analysis's schedule on :func:`dwell_grid`, within ``budget`` seconds
+    (coarse to fine: on large fleets a coarser map), for the gains ``L_s`` (3,) and ``K_s`` (2,)."""
+    return dwell_map(analysis, L_s, K_s, dwell_grid(analysis.topology.schedule.dwell), budget=budget)
+
+
 def dwell_hint(analysis: Analysis, syn: Synthesis, budget: float = HINT_BUDGET) -> str:
     """The stable common dwell times of a cyclic schedule, searched within ``budget`` seconds."""
-    sched = analysis.topology.schedule
-    grid = np.linspace(0.02, max(4.0, 4 * max(sched.dwell)), DWELL_GRID)
-    m = dwell_map(analysis, syn.L_s, syn.K_s, grid, budget=budget)
+    m = schedule_dwell_map(analysis, syn.L_s, syn.K_s, budget)
+    grid = dwell_grid(analysis.topology.schedule.dwell)
     stable = ", ".join(f"[{a:.3g}, {b:.3g}] s" for a, b in m.stable) or f"none up to {grid[-1]:.3g} s"
     cut = "" if m.complete else (f"; search cut short by its {budget:g} s budget after {m.dwell.size} of "
                                  f"{m.requested} dwell times ({', '.join(f'{t:.3g}' for t in m.dwell[:8])}"
@@ -176,12 +190,13 @@ def dwell_hint(analysis: Analysis, syn: Synthesis, budget: float = HINT_BUDGET) 
 
 def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str, ...]:
     out = []
-    failed = {c.name for c in checks if not c.passed}
-    if any(name.startswith(("observer decay", "controller decay")) for name in failed):
+    bad = [c for c in checks if not c.passed]
+    if any(c.kind.decay for c in bad):
         out.append(binding(analysis))
-    if any(name.startswith("monodromy") for name in failed):
+    monodromy = [c for c in bad if c.kind is CheckKind.MONODROMY]
+    if monodromy:
         unreached = [u for u in map(_unreached, analysis.modes) if u]
-        where = "" if "monodromy not computed" in failed else "; " + dwell_hint(analysis, syn)
+        where = "" if any(not c.computed for c in monodromy) else "; " + dwell_hint(analysis, syn)
         out.append("the leader does not reach every component in every mode — "
                    + ("; ".join(unreached) or "no mode leaves one out")
                    + " — so estimation errors there run open loop between the modes that reach them" + where)

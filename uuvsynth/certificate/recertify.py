@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from enum import Enum
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,15 +50,38 @@ EIG_TOL = 1e-8  # (1/s) slack on the decay-rate checks: rounding of the roots of
 BATCH_ENTRIES = 4_000_000  # matrix entries stacked at once (32 MB): larger batches are cut in chunks
 
 
+class CheckKind(str, Enum):
+    """What a check tests. Code matches the kind, never the check's name (which documents show);
+    str-valued, so a document can carry it as it is."""
+
+    POSITIVE_DEFINITE = "positive definite"  # P ≻ 0, X ≻ 0 (A7.1)
+    LMI_RESIDUAL = "LMI residual"  # the balanced LMI matrix rebuilt in NumPy (A7.1)
+    LIFT = "lift"  # the full formulation's gains equal L_s ⊗ I_5, K_s ⊗ I_5
+    OBSERVER_DECAY = "observer decay"  # per mode (A7.2)
+    CONTROLLER_DECAY = "controller decay"
+    ASSUMPTION = "assumption"  # Assumption 2 or 3 (A7.3)
+    MONODROMY = "monodromy"  # a cyclic schedule's exact test (A7.4)
+    ALL_ORDERS_BOUND = "all-orders bound"  # a random-order schedule's sufficient bound (A7.5)
+
+    @property
+    def decay(self) -> bool:
+        return self in (CheckKind.OBSERVER_DECAY, CheckKind.CONTROLLER_DECAY)
+
+
 @dataclass(frozen=True)
 class Check:
-    """One certificate check: ``value`` compared against ``limit``."""
+    """One certificate check: ``value`` compared against ``limit`` (NaN when it could not be computed)."""
 
+    kind: CheckKind
     name: str
     value: float
     limit: float
     passed: bool
     detail: str = ""
+
+    @property
+    def computed(self) -> bool:
+        return not math.isnan(self.value)
 
 
 @dataclass(frozen=True)
@@ -161,7 +185,7 @@ def add_network(cert, net: NetworkCertificate | None):
 
 def failed(checks) -> tuple[str, ...]:
     """One line per failed check: its value against its limit, or why it was not computed."""
-    return tuple(f"{c.name}: {c.detail}" if math.isnan(c.value) else
+    return tuple(f"{c.name}: {c.detail}" if not c.computed else
                  f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
 
 
@@ -218,11 +242,13 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
     g = deployed.gains
     checks: list[Check] = []
     for m in modes:
-        for label, worst, alpha in (("observer", m.obs, deployed.alpha_o), ("controller", m.ctl, deployed.alpha_c)):
+        for kind, worst, alpha in ((CheckKind.OBSERVER_DECAY, m.obs, deployed.alpha_o),
+                                   (CheckKind.CONTROLLER_DECAY, m.ctl, deployed.alpha_c)):
             if worst is not None:
                 where = (f"worst at λ = {worst[1]:.6g}" if math.isfinite(worst[1]) else
                          f"worst over the interval [{m.interval[0]:.6g}, {m.interval[1]:.6g}]")
-                checks.append(Check(f"{label} decay, mode {m.name}", worst[0], -alpha, decay_passes(worst[0], alpha),
+                passed = decay_passes(worst[0], alpha)
+                checks.append(Check(kind, f"{kind.value}, mode {m.name}", worst[0], -alpha, passed,
                                     f"max Re eig over {m.count} eigenvalues λ > 0; {where}"))
     checks.append(assumption)
     notes = [note for m in modes for note in _unpinned_notes(m)]
@@ -233,18 +259,19 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
             if sched.order == "cyclic":
                 mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
                 for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
-                    checks.append(Check(f"monodromy rho_{name}", rho, mono.limit, rho < mono.limit,
+                    checks.append(Check(CheckKind.MONODROMY, f"monodromy rho_{name}", rho, mono.limit,
+                                        rho < mono.limit,
                                         f"one period {mono.period:g} s, rate {rate:.4g} 1/s, {mono.method}"))
             else:
                 b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
                 for name, b in (("obs", b_obs), ("ctl", b_ctl)):
-                    checks.append(Check(f"all-orders bound {name}", b, 1.0, b < 1.0,
+                    checks.append(Check(CheckKind.ALL_ORDERS_BOUND, f"all-orders bound {name}", b, 1.0, b < 1.0,
                                         f"max ‖product of {mm} transitions‖₂^(1/{mm}) (sufficient, not exact)"))
                 notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
                              "and `uuvsynth verify` gives statistical evidence")
         except TopologyError as exc:  # too large to test: not certified, and the reason says why
-            test = "monodromy" if sched.order == "cyclic" else "all-orders bound"
-            checks.append(Check(f"{test} not computed", float("nan"), 1.0, False, str(exc)))
+            kind = CheckKind.MONODROMY if sched.order == "cyclic" else CheckKind.ALL_ORDERS_BOUND
+            checks.append(Check(kind, f"{kind.value} not computed", float("nan"), 1.0, False, str(exc)))
     reasons = failed(checks)
     lambda0, lambda0_mode, weakest, ctl = float("nan"), "", None, None
     for m in modes:  # the least λ and the least decays over the modes, in one pass
@@ -266,7 +293,7 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
 
 def _assumption(name: str, fixed: bool, lam_min: float, unreachable: tuple[str, ...]) -> Check:
     what = "H" if fixed else "the sum of H over one cycle"
-    return Check(name, lam_min, 0.0, not unreachable,
+    return Check(CheckKind.ASSUMPTION, name, lam_min, 0.0, not unreachable,
                  f"smallest eigenvalue of {what}" + (f"; unreachable: {', '.join(unreachable)}" if unreachable else ""))
 
 
