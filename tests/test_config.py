@@ -183,7 +183,7 @@ def test_strings_that_are_not_numbers_still_fail(tmp_path, text, expected):
 
 
 def test_gains_files_read_yaml_12_floats(tmp_path):
-    from uuvsynth.report.certification import read_gains
+    from uuvsynth.study.gains import read_gains
 
     text = (CONFIGS / "paper_fixed.yaml").read_text()
     src = tmp_path / "t.yaml"

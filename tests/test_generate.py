@@ -133,7 +133,7 @@ def test_edges_file_conflicting_weights_named(tmp_path):
 
 
 def test_gains_file_record_rebuilds_the_graph(tmp_path):
-    from uuvsynth.report.certification import gains_document
+    from uuvsynth.report.gainsfile import gains_document
     from uuvsynth.study.design import design
 
     doc = {"followers": 120, "generate": {"graph": "random-geometric", "range": 25.0, "box": [100, 100],

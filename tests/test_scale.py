@@ -21,7 +21,7 @@ from uuvsynth.graph.kernel import gershgorin
 from uuvsynth.graph.spectra import analyze, extreme_eigenvalues
 from uuvsynth.graph.topology import blocks, topology_graphs
 from uuvsynth.io.config import load_topology, parse_topology
-from uuvsynth.report import certification as report
+from uuvsynth.report import analysis as report
 from uuvsynth.study.design import design
 
 from conftest import CONFIGS, EXAMPLES

@@ -18,7 +18,7 @@ from uuvsynth.graph.suggest import suggest
 from uuvsynth.graph.topology import mode_graph
 from uuvsynth.io.config import DesignSettings, load_topology, parse_topology
 from uuvsynth.lmi.synthesis import synthesize
-from uuvsynth.report.certification import whatif_summary
+from uuvsynth.report.whatif import whatif_summary
 from uuvsynth.study.design import design
 from uuvsynth.study.whatif import (
     EXACT_LIMIT,

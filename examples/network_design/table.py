@@ -24,7 +24,8 @@ import uuvsynth
 from uuvsynth.certificate.netcert import network_certificate, network_margins
 from uuvsynth.errors import SimulationError
 from uuvsynth.io.yamlio import read_yaml
-from uuvsynth.report.certification import margins_document, read_gains
+from uuvsynth.report.certification import margins_document
+from uuvsynth.study.gains import read_gains
 from uuvsynth.study.netdesign import _quiet, _run, design_for_network
 
 HERE = Path(__file__).resolve().parent

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..io.output import fmt, plain
 from ..study.sweep import RESULT_COLUMNS, SweepResult
+from .gainsfile import gains_document, network_gains_document
 
 
 def _cell(value) -> str:
@@ -124,3 +125,12 @@ def tuning_text(t, source: str) -> str:
     lines.append("  frontier (e_p p95 against peak force — what accuracy costs in thrust): "
                  + "; ".join(f"{fmt(c.row.get('e_p_p95'))} m at {fmt(c.row.get('peak_force'))} N" for c in t.frontier))
     return "\n".join(lines)
+
+
+def tuned_gains_document(chosen, t) -> dict:
+    """The gains file of ``tune``: the best candidate's design (a ``Design``, or a ``NetworkDesign``
+    whose search moves to ``network_search``) and the tuning search of ``t`` (a ``Tuning``)."""
+    if t.best.for_network:
+        doc = network_gains_document(chosen)
+        return {**doc, "network_search": doc["search"], "search": tuning_document(t)}
+    return {**gains_document(chosen), "search": tuning_document(t)}

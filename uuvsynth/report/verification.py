@@ -9,7 +9,8 @@ import numpy as np
 
 from ..io.output import fmt as _fmt
 from ..io.output import plain
-from .certification import describe_topology, network_document, network_lines
+from .analysis import describe_topology
+from .certification import network_document, network_lines
 
 if TYPE_CHECKING:
     from ..io.config import Topology

@@ -1,4 +1,4 @@
-"""The ``design`` pipeline: analysis → LMIs → certificate, or the network-aware search (SPEC B3).
+"""study — the ``design`` pipeline: analysis → LMIs → certificate, or the network-aware search (SPEC B3).
 
 What ``uuvsynth design`` does without files. With ``design.for_network`` the gains come from the
 search of :mod:`uuvsynth.study.netdesign`, which flies candidates on the linear model, so this pipeline

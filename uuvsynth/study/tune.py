@@ -23,13 +23,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
-from .sweep import Executor
+from ..io.config import Topology, parse_topology
+from .sweep import Executor, apply
+
+if TYPE_CHECKING:
+    from .design import Design
 
 COARSE_OBSERVER = (0.25, 0.5, 1.0, 2.0, 4.0)  # 1/s
 COARSE_CONTROLLER = (0.1, 0.25, 0.5)  # 1/s
 DEFAULT_BUDGET = 24
+MIN_RUNS = 8  # realisations per candidate unless asked (or verify.runs is more): a p95 of fewer is noise
 
 
 @dataclass(frozen=True)
@@ -141,3 +146,28 @@ def tune(document: dict, source: str, runs: int, budget: int = DEFAULT_BUDGET, *
         if len(tried) == before and best(lmi=True) is b:
             break
     return Tuning(tuple(tried.values()), best(), runs, budget)
+
+
+def tune_plan(topology: Topology, runs: int | None = None, budget: int | None = None) -> tuple[int, int]:
+    """Runs per candidate and the budget of candidates: those asked, else ``max(MIN_RUNS, verify.runs)``
+    and ``DEFAULT_BUDGET``."""
+    return runs or max(MIN_RUNS, topology.verify.runs), budget or DEFAULT_BUDGET
+
+
+def tune_topology(topology: Topology, document: dict, runs: int, budget: int, *, executor: Executor | None = None,
+                  progress: Callable[[float], None] | None = None) -> Tuning:
+    """:func:`tune`, started from the topology file's own design (its α_o, α_c, γ and ``for_network``).
+
+    ``document`` is the file's document (:func:`uuvsynth.io.yamlio.read_yaml`) that ``topology`` was parsed from.
+    """
+    d = topology.design
+    return tune(document, topology.source, runs, budget, start=(d.alpha_o, d.alpha_c, d.gamma),
+                for_network=d.for_network, executor=executor, progress=progress)
+
+
+def tuned_design(t: Tuning, document: dict, topology: Topology) -> Design:
+    """The design of the best candidate ``t.best`` (not None), for the gains file: the file's document
+    with the candidate's point applied, under the file's hash (the gains stay the file's)."""
+    from .design import design  # cvxpy only when designing
+
+    return design(parse_topology(apply(document, t.best.point), topology.source, sha256=topology.sha256))
