@@ -21,7 +21,7 @@ from test_netcert import Brute
 import uuvsynth
 from uuvsynth.cli.commands import main
 from uuvsynth.graph.topology import topology_graphs
-from uuvsynth.report.certification import load_gains
+from uuvsynth.study.gains import load_gains
 from uuvsynth.study.montecarlo import monte_carlo
 
 from conftest import CONFIGS, EXAMPLES

@@ -136,9 +136,9 @@ def verification_text(v: Verification, topology: Topology, gains_source: str, ce
         f"  {impairments_text(v)}",
         f"  {integration_text(v.trajectories[0].integration)}",
         f"  evidence: {v.evidence}",
-        f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>9s}{'settle (s)':>12s}{'peak |u|':>10s}"
+        f"  {'':26s}{'e_p (m)':>10s}{'e_v (m/s)':>11s}{'e_d':>11s}{'settle (s)':>12s}{'peak |u|':>10s}"
         f"{'min dist (m)':>14s}{'saturated':>11s}",
-        f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>9s}"
+        f"  {'thresholds':26s}{'≤ ' + _fmt(th.e_p):>10s}{'≤ ' + _fmt(th.e_v):>11s}{'≤ ' + _fmt(th.e_d):>11s}"
         + ("" if th.saturation_fraction is None
            else f"{'':36s}{'≤ ' + _fmt(100 * th.saturation_fraction, 3) + ' %':>11s}"),
     ]
@@ -146,7 +146,7 @@ def verification_text(v: Verification, topology: Topology, gains_source: str, ce
         for law, m in (("DESO (57)", r.deso), ("baseline (101)", r.baseline)):
             if m is None:
                 continue
-            lines.append(f"  {r.model + ' ' + law:26s}{_fmt(m.e_p):>10s}{_fmt(m.e_v):>11s}{_fmt(m.e_d):>9s}"
+            lines.append(f"  {r.model + ' ' + law:26s}{_fmt(m.e_p):>10s}{_fmt(m.e_v):>11s}{_fmt(m.e_d):>11s}"
                          f"{_fmt(m.settling_time):>12s}{_fmt(m.peak_u):>10s}{_fmt(m.min_distance):>14s}"
                          f"{_fmt(100 * m.saturation_fraction, 3) + ' %':>11s}")
         if r.baseline_ratio is not None:
