@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 import pytest
+from certificate.test_netcert import Brute
 from click.testing import CliRunner
 from scipy.linalg import expm
-from test_netcert import Brute
 
 import uuvsynth
 from uuvsynth.cli.commands import main
