@@ -1,70 +1,24 @@
-"""Shared fixtures: paths of the shipped configs and small topologies built in code."""
+"""Shared fixtures: the command line, and small topologies built in code (constants: helpers.py)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
 import pytest
-import scipy.linalg as sla
+from click.testing import CliRunner
 
 from uuvsynth.io.config import parse_topology
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ROOT / "configs"
-EXAMPLES = ROOT / "examples"
-BAD = Path(__file__).resolve().parent / "bad_configs"
-DATA = Path(__file__).resolve().parent / "data"
+from helpers import TWO_MODE_COUNTEREXAMPLE
 
-# A74: jointly connected (leader → 1 in A, 1–2 in B), no mode connected on its own.
-TWO_MODE_COUNTEREXAMPLE = {
-    "name": "a74-counterexample",
-    "followers": [1, 2],
-    "modes": {"A": {"leader": [1]}, "B": {"edges": [[1, 2]]}},
-    "schedule": {"sequence": ["A", "B"], "dwell": 0.5, "order": "cyclic"},
-}
+
+@pytest.fixture(scope="session")
+def cli():
+    """``cli("design", path, "-o", out)``: the command line through click's CliRunner, arguments
+    passed through ``str``; returns click's ``Result`` (``exit_code``, ``stdout``, ``stderr``)."""
+    from uuvsynth.cli.commands import main
+
+    return lambda *args: CliRunner().invoke(main, [str(a) for a in args])
 
 
 @pytest.fixture
 def counterexample():
     return parse_topology(TWO_MODE_COUNTEREXAMPLE, "a74.yaml")
-
-
-def with_dwell(doc: dict, dwell) -> dict:
-    return {**doc, "schedule": {**doc["schedule"], "dwell": dwell}}
-
-
-def eig_conditioning(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Eigenvalues of M (n, n) with what their rounding error depends on.
-
-    LAPACK balances M (a diagonal similarity B, same eigenvalues) and its QR algorithm returns the
-    eigenvalues of ``B + E`` with ``‖E‖ ≤ η = n²·eps·‖B‖_F``; a simple or semisimple eigenvalue moves
-    by at most its condition number κ = 1/|yᴴx| (unit left and right vectors) times η, to first order.
-
-    Returns
-    -------
-    w : ndarray, shape (n,), complex
-    kappa : ndarray, shape (n,)
-        ∞ at a defective eigenvalue.
-    eta : float
-        The backward error bound η.
-    norm : float
-        ‖B‖_F.
-    """
-    n = len(M)
-    with np.errstate(invalid="ignore"):  # scipy casts the scale's exponents; harmless for finite M
-        B = sla.matrix_balance(M, permute=False)[0]
-    norm = float(np.linalg.norm(B))
-    w, vl, vr = sla.eig(B, left=True, right=True)
-    with np.errstate(divide="ignore"):
-        kappa = 1 / np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
-    return w, kappa, n * n * np.finfo(float).eps * norm, norm
-
-
-def run_once(topology, gains, settings, seed: int):
-    """Realisation ``seed`` alone, as plain numbers: a one-run Monte-Carlo never takes the batched path."""
-    from dataclasses import replace
-
-    from uuvsynth.study.montecarlo import monte_carlo
-
-    return monte_carlo(topology, gains, replace(settings, seed=seed), runs=1).outcomes[0]

@@ -11,7 +11,7 @@ import re
 import subprocess
 import sys
 
-from conftest import ROOT
+from helpers import ROOT
 
 DOCS = ROOT / "docs"
 

@@ -19,7 +19,7 @@ from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.lmi.channel import A_0s, A_s, controller_parts, error_operator, observer_parts
 from uuvsynth.study.design import design
 
-from conftest import (
+from helpers import (
     CONFIGS,
     EXAMPLES,
     TWO_MODE_COUNTEREXAMPLE,

@@ -1,6 +1,6 @@
 """The network certificate (uuvsynth.certificate.netcert) against a brute-force simulation of the same event model.
 
-The reference here is written from the documentation's description of the impairments
+The reference (tests/network_reference.py, ``Brute``) is written from the documentation's description of the impairments
 (``docs/verification.md``, "The model of each impairment"), not from the module: one output
 channel, relative to a leader at rest at the origin;
 per grid step the exact exponential of the loop with the held inputs constant; sampling instants
@@ -18,19 +18,18 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from scipy.linalg import expm
 
 import uuvsynth
 from uuvsynth.certificate.netcert import law_radius, network_certificate
 from uuvsynth.certificate.periodic import schedule_monodromy
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.topology import topology_graphs
 from uuvsynth.io.scenario import ActuatorSettings, CommsSettings, SensingSettings
 from uuvsynth.lmi.channel import Gains
 from uuvsynth.sim.simulation import simulate
 
-from conftest import CONFIGS, ROOT
+from helpers import CONFIGS, ROOT
+from network_reference import Brute
 
 REALISTIC = CONFIGS / "paper_switching_realistic.yaml"
 PAPER = CONFIGS / "paper_switching.yaml"
@@ -47,162 +46,6 @@ def slow_gains(lambda0: float) -> Gains:
     L = np.array([0.6, 0.12, 0.008]) / lambda0  # (s + 0.2)³ = s³ + λ0 (l1 s² + l2 s + l3)
     K = np.array([-0.25, -1.0]) / lambda0  # (s + 0.5)² = s² − λ0 (k2 s + k1)
     return Gains(L, K, K)
-
-
-class Brute:
-    """The event model simulated step by step, written from the docs (module docstring)."""
-
-    def __init__(self, top, graphs, gains, settings, law: str):
-        dt, n = settings.dt, top.n_followers
-        self.n, self.dt = n, dt
-        sched = top.schedule
-        lengths = [round(t / dt) for t in sched.dwell]
-        self.cycle = sum(lengths)
-        self.mode_of = np.repeat(np.resize(np.array(sched.sequence), len(lengths)), lengths)
-        s, c = settings.sensing, settings.comms
-        self.sensed, self.comms = not s.ideal, not c.ideal
-        period = self.cycle
-        for rate in (s.rate if self.sensed else None, c.rate if self.comms else None):
-            if rate is not None:  # the pattern repeats after k samples when k / (rate dt) is whole
-                k = 1
-                while abs(k / (rate * dt) - round(k / (rate * dt))) > 1e-9:
-                    k += 1
-                period = int(np.lcm(period, round(k / (rate * dt))))  # no rounding ties in these cases
-        self.period = period
-        self.rates = (s.rate, s.latency), (c.rate, c.delay)
-        self.H = [g.dense_H() for g in graphs]
-        self.adj = [np.diag(np.diag(h)) - h for h in self.H]  # a_ij off the diagonal
-        self.deso = law == "deso"
-        self.gains = gains
-        self.rows = 5 if self.deso else 2
-        self.extrapolate = self.comms and c.extrapolate  # held positions predicted: d/dt q_p = q_v
-        self.flows = {}
-
-    def instants(self, which: int, steps: int) -> tuple[set, int]:
-        rate, lag_s = self.rates[which]
-        lag = round(lag_s / self.dt)
-        if rate is None:
-            return set(range(steps + 1)), lag
-        return {int(np.round(j / (rate * self.dt))) for j in range(int(steps * self.dt * rate) + 2)}, lag
-
-    def rhs(self, m, x, ys, qp, qv):
-        H, adj = self.H[m], self.adj[m]
-        l1, l2, l3 = self.gains.L_s
-        k1, k2 = self.gains.K_s if self.deso else self.gains.baseline_K_s
-        p, v = x[0], x[1]
-        d_tilde = np.diag(H)
-        y = H @ (ys if self.sensed else p)
-        if self.deso:
-            ph, vh, dh = x[2], x[3], x[4]
-            rel_p = d_tilde * ph - adj @ qp if self.comms else H @ ph
-            rel_v = d_tilde * vh - adj @ qv if self.comms else H @ vh
-            u = k1 * rel_p + k2 * rel_v - dh
-            zeta = rel_p - y
-            return np.array([v, u, vh - l1 * zeta, dh + u - l2 * zeta, -l3 * zeta])
-        rel_v = d_tilde * v - adj @ qv if self.comms else H @ v
-        return np.array([v, k1 * y + k2 * rel_v])
-
-    def flow(self, m):
-        """One step with the held inputs constant: exp of the right-hand side's matrix (by columns)."""
-        if m not in self.flows:
-            n, rows = self.n, self.rows
-            size = rows * n + 3 * n
-            J = np.zeros((size, size))
-            for col in range(size):
-                e = np.zeros(size)
-                e[col] = 1.0
-                J[:rows * n, col] = self.rhs(m, e[:rows * n].reshape(rows, n), e[rows * n:rows * n + n],
-                                             e[-2 * n:-n], e[-n:]).ravel()
-            if self.extrapolate:
-                J[-2 * n:-n, -n:] = np.eye(n)
-            self.flows[m] = expm(J * self.dt)
-        return self.flows[m]
-
-    def run(self, state: dict, k0: int, k1: int, every: int | None = None) -> list[float]:
-        """Advance ``state`` (x, held_s, held_p, held_v, fifo_s, fifo_c) from index k0 to k1."""
-        samp_s, lag_s = self.instants(0, k1) if self.sensed else (set(), 0)
-        samp_c, lag_c = self.instants(1, k1) if self.comms else (set(), 0)
-        n, norms = self.n, []
-        st = state
-        for k in range(k0, k1):
-            if every and k % every == 0:
-                norms.append(np.linalg.norm(st["x"]))
-            x = st["x"]
-            if k in samp_s:
-                if st["held_s"] is None:
-                    st["held_s"] = x[0].copy()  # the start-up hold
-                st["fifo_s"].append((k + lag_s, x[0].copy()))
-            while st["fifo_s"] and st["fifo_s"][0][0] == k:
-                st["held_s"] = st["fifo_s"].popleft()[1]
-            if k in samp_c:
-                packet = (x[2].copy(), x[3].copy()) if self.deso else (x[0].copy(), x[1].copy())
-                if st["held_p"] is None:
-                    st["held_p"], st["held_v"] = packet
-                st["fifo_c"].append((k + lag_c, packet))
-            while st["fifo_c"] and st["fifo_c"][0][0] == k:
-                q_p, q_v = st["fifo_c"].popleft()[1]
-                # timestamped: the packet predicted over its age, lag_c steps
-                st["held_p"], st["held_v"] = (q_p + lag_c * self.dt * q_v if self.extrapolate else q_p), q_v
-            zero = np.zeros(n)
-            full = np.concatenate([x.ravel(), st["held_s"] if self.sensed else zero,
-                                   st["held_p"] if self.comms else zero, st["held_v"] if self.comms else zero])
-            new = self.flow(int(self.mode_of[k % self.cycle])) @ full
-            st["x"] = new[:self.rows * n].reshape(self.rows, n)
-            if self.extrapolate:
-                st["held_p"] = new[-2 * n:-n]
-        if every and k1 % every == 0:
-            norms.append(np.linalg.norm(st["x"]))
-        return norms
-
-    def growth(self, periods: int, tail: int) -> float:
-        """Per-period growth ``(‖x_end‖ / ‖x_{end − tail}‖)^(1/tail)`` from a random start at t = 0."""
-        x = np.random.default_rng(1).standard_normal((self.rows, self.n))
-        state = {"x": x, "held_s": None, "held_p": None, "held_v": None, "fifo_s": deque(), "fifo_c": deque()}
-        norms = self.run(state, 0, periods * self.period, every=self.period)
-        return float((norms[-1] / norms[-1 - tail]) ** (1.0 / tail))
-
-    def monodromy(self) -> np.ndarray:
-        """The period map by brute force: one period simulated from each unit state, from an index past
-        every lag; the samples in flight there are part of the state."""
-        n, rows = self.n, self.rows
-        k0 = self.period * 3
-        flight = []
-        for which, on in ((0, self.sensed), (1, self.comms)):
-            samp, lag = self.instants(which, k0) if on else (set(), 0)
-            flight.append(sorted(s for s in samp if s < k0 <= s + lag))
-        width = [n, 2 * n]
-        size = rows * n + (n if self.sensed else 0) + (2 * n if self.comms else 0) + sum(
-            len(f) * w for f, w in zip(flight, width))
-
-        def unpack(z):
-            out, at = {}, rows * n
-            out["x"] = z[:at].reshape(rows, n)
-            out["held_s"], at = (z[at:at + n], at + n) if self.sensed else (None, at)
-            out["held_p"], out["held_v"], at = (z[at:at + n], z[at + n:at + 2 * n], at + 2 * n) if self.comms else (
-                None, None, at)
-            lag_s, lag_c = round(self.rates[0][1] / self.dt), round(self.rates[1][1] / self.dt)
-            out["fifo_s"] = deque()
-            for s in flight[0]:
-                out["fifo_s"].append((s + lag_s, z[at:at + n]))
-                at += n
-            out["fifo_c"] = deque()
-            for s in flight[1]:
-                out["fifo_c"].append((s + lag_c, (z[at:at + n], z[at + n:at + 2 * n])))
-                at += 2 * n
-            return out
-
-        def pack(st):
-            parts = [st["x"].ravel()] + ([st["held_s"]] if self.sensed else []) + (
-                [st["held_p"], st["held_v"]] if self.comms else [])
-            parts += [v for _, v in st["fifo_s"]] + [q for _, pv in st["fifo_c"] for q in pv]
-            return np.concatenate(parts)
-
-        cols = []
-        for j in range(size):
-            st = unpack(np.eye(size)[j].copy())
-            self.run(st, k0, k0 + self.period)
-            cols.append(pack(st))
-        return np.array(cols).T
 
 
 CASES = {
@@ -370,13 +213,10 @@ def test_hyper_period_over_the_limit_names_the_key_and_rates_that_fit(realistic)
         assert network_certificate(top, graphs, gains, replace(settings, comms=CommsSettings(rate=rate))) is not None
 
 
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
 
-
-def test_design_fails_on_its_network_and_the_gains_file_records_it(tmp_path):
+def test_design_fails_on_its_network_and_the_gains_file_records_it(tmp_path, cli):
     out = tmp_path / "r.gains.json"
-    r = run("design", REALISTIC, "-o", out)
+    r = cli("design", REALISTIC, "-o", out)
     assert r.exit_code == 1, r.output
     lines = r.stdout.splitlines()
     head = "  network (sensing 10 Hz, latency 0.1 s; comms 5 Hz, delay 0.2 s): ρ_net = "
@@ -389,28 +229,28 @@ def test_design_fails_on_its_network_and_the_gains_file_records_it(tmp_path):
     assert net["certified"] is False and net["rho"] > 1 and net["period"] == 2.0 and net["method"] == "dense"
     assert doc["certificate"]["certified"] is False
     # certify --gains recomputes the same verdict from the numbers: no mismatch warning, exit 1
-    r = run("certify", "--gains", out, REALISTIC, "--json")
+    r = cli("certify", "--gains", out, REALISTIC, "--json")
     assert r.exit_code == 1 and "warning" not in r.stderr
     assert json.loads(r.stdout)[0]["network"]["rho"] == pytest.approx(net["rho"], rel=1e-12)
-    r = run("certify", REALISTIC)
+    r = cli("certify", REALISTIC)
     assert r.exit_code == 1 and "ρ_net = " in r.stdout
 
 
-def test_files_without_a_network_have_no_network_output(tmp_path):
+def test_files_without_a_network_have_no_network_output(tmp_path, cli):
     out = tmp_path / "p.gains.json"
-    r = run("design", PAPER, "-o", out, "--json")
+    r = cli("design", PAPER, "-o", out, "--json")
     assert r.exit_code == 0
     assert "network" not in json.loads(out.read_text())["certificate"]
-    assert "network" not in r.stdout and "ρ_net" not in run("certify", PAPER).stdout
+    assert "network" not in r.stdout and "ρ_net" not in cli("certify", PAPER).stdout
 
 
-def test_verify_header_certifies_the_network_flown():
-    r = run("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1")
+def test_verify_header_certifies_the_network_flown(cli):
+    r = cli("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1")
     assert "ρ_net" not in r.stdout
-    r = run("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1", "--delay", "0.3", "--json")
+    r = cli("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1", "--delay", "0.3", "--json")
     doc = json.loads(r.stdout)
     assert doc["certificate"]["network"]["rho"] > 1 and doc["gains"]["certified"] is False
-    r = run("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1", "--sensing-rate", "10")
+    r = cli("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1", "--sensing-rate", "10")
     assert "  gains: designed from the topology (certified)" in r.stdout
     assert any(x.startswith("  network (sensing 10 Hz): ρ_net = 0.33") for x in r.stdout.splitlines())
 
@@ -439,15 +279,15 @@ def test_margins_are_the_last_point_of_a_certified_prefix(realistic):
     assert stable(sensing={"latency": 1.0}) and stable(sensing={"rate": 1.0})
 
 
-def test_analyze_network_prints_margins_and_needs_a_network():
-    r = run("analyze", REALISTIC, "--network", "--json")
+def test_analyze_network_prints_margins_and_needs_a_network(cli):
+    r = cli("analyze", REALISTIC, "--network", "--json")
     assert r.exit_code == 0, r.output
     margins = json.loads(r.stdout)["certificate"]["network"]["margins"]
     assert set(margins) == {"delay", "comms_rate", "latency", "sensing_rate"}
-    r = run("analyze", REALISTIC, "--network")
+    r = cli("analyze", REALISTIC, "--network")
     lines = r.stdout.splitlines()
     assert any(x.startswith("  comms delay margin ") and x.endswith("— this network: 0.2 s") for x in lines)
-    r = run("analyze", PAPER, "--network")
+    r = cli("analyze", PAPER, "--network")
     assert r.exit_code == 2 and r.stdout == ""
     err = r.stderr.strip()
     assert len(err.splitlines()) == 1 and str(PAPER) in err and ": verify.comms: " in err

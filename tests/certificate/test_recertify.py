@@ -10,12 +10,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import yaml
-from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uuvsynth.certificate.recertify import Deployed, certify_analysis, certify_gains, with_network
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.spectra import analyze
 from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.lmi.channel import (
@@ -30,16 +28,13 @@ from uuvsynth.lmi.channel import (
 )
 from uuvsynth.study.design import design
 
-from conftest import CONFIGS, DATA, EXAMPLES, eig_conditioning
+from helpers import CONFIGS, DATA, EXAMPLES, eig_conditioning
 
 SHIPPED = [p for p in sorted(CONFIGS.glob("*.yaml")) if p.name != "example1.yaml"] + [
     EXAMPLES / "a74_counterexample.yaml"
 ]
 PAPER = [50.027, 201.31, 270.12], [-6.4304, -9.9311]
 
-
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
@@ -172,17 +167,17 @@ def test_interval_decay_is_the_least_decay_over_the_interval(lo, hi):
 
 
 @pytest.fixture(scope="module")
-def paper_gains(tmp_path_factory):
+def paper_gains(tmp_path_factory, cli):
     path = tmp_path_factory.mktemp("g") / "paper.gains.yaml"
-    assert run("design", CONFIGS / "paper_switching.yaml", "-o", path).exit_code == 0
+    assert cli("design", CONFIGS / "paper_switching.yaml", "-o", path).exit_code == 0
     return path
 
 
-def test_certify_gains_accepts_the_paper_and_rejects_a_diverging_schedule(paper_gains):
-    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "paper_switching.yaml")
+def test_certify_gains_accepts_the_paper_and_rejects_a_diverging_schedule(paper_gains, cli):
+    r = cli("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "paper_switching.yaml")
     assert r.exit_code == 0, r.stdout
     assert r.stdout.splitlines()[0].startswith(f"PASS   {CONFIGS / 'paper_fixed.yaml'}  λ0 = 0.120615, decay obs 2.01")
-    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_switching.yaml", DATA / "paper_g1_g2.yaml", "--json")
+    r = cli("certify", "--gains", paper_gains, CONFIGS / "paper_switching.yaml", DATA / "paper_g1_g2.yaml", "--json")
     assert r.exit_code == 1
     doc = json.loads(r.stdout)
     assert [d["certified"] for d in doc] == [True, False]
@@ -192,9 +187,9 @@ def test_certify_gains_accepts_the_paper_and_rejects_a_diverging_schedule(paper_
     assert doc[0]["decay"]["observer"] >= 2.0 and doc[0]["decay"]["controller"] >= 0.5
 
 
-def test_certify_gains_exit_code_is_the_worst_and_junit(paper_gains, tmp_path):
+def test_certify_gains_exit_code_is_the_worst_and_junit(paper_gains, tmp_path, cli):
     junit = tmp_path / "c.xml"
-    r = run("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "ring8.yaml",
+    r = cli("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "ring8.yaml",
             CONFIGS / "example1.yaml", "--junit", junit)
     assert r.exit_code == 2
     lines = r.stdout.splitlines()
@@ -204,26 +199,26 @@ def test_certify_gains_exit_code_is_the_worst_and_junit(paper_gains, tmp_path):
     assert junit.read_bytes().startswith(b"<?xml")
 
 
-def test_an_edited_gains_file_is_not_certified_and_the_mismatch_is_named(paper_gains, tmp_path):
+def test_an_edited_gains_file_is_not_certified_and_the_mismatch_is_named(paper_gains, tmp_path, cli):
     doc = yaml.safe_load(paper_gains.read_text())
     doc["observer"]["L_s"] = [0.001, 0.001, 0.001]
     edited = tmp_path / "edited.yaml"
     edited.write_text(yaml.safe_dump(doc))
-    r = run("verify", CONFIGS / "paper_switching.yaml", "--gains", edited, "--model", "linear", "--duration", "1",
+    r = cli("verify", CONFIGS / "paper_switching.yaml", "--gains", edited, "--model", "linear", "--duration", "1",
             "--no-baseline")
     assert "gains: from " in r.stdout and "(NOT certified)" in r.stdout
     warning = [x for x in r.stderr.splitlines() if "warning" in x]
     assert len(warning) == 1 and "certificate.certified says certified, but its gains are NOT certified" in warning[0]
-    r = run("certify", "--gains", edited, CONFIGS / "paper_switching.yaml")
+    r = cli("certify", "--gains", edited, CONFIGS / "paper_switching.yaml")
     assert r.exit_code == 1 and "observer decay, mode G1" in r.stdout and "certificate.certified says" in r.stderr
 
 
-def test_bad_gains_file_is_one_line(tmp_path, paper_gains):
+def test_bad_gains_file_is_one_line(tmp_path, paper_gains, cli):
     doc = yaml.safe_load(paper_gains.read_text())
     doc["controller"]["K_s"] = ["a", 1]
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(doc))
-    r = run("certify", "--gains", bad, CONFIGS / "paper_fixed.yaml")
+    r = cli("certify", "--gains", bad, CONFIGS / "paper_fixed.yaml")
     assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "controller.K_s: expected 2 numbers" in r.stderr
 

@@ -10,11 +10,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from click.testing import CliRunner
 
 from uuvsynth.certificate import periodic
 from uuvsynth.certificate.recertify import Deployed, certify_analysis
-from uuvsynth.cli.commands import main
 from uuvsynth.errors import SpectrumError
 from uuvsynth.graph import spectra
 from uuvsynth.graph.kernel import gershgorin
@@ -24,7 +22,7 @@ from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.report import certification as report
 from uuvsynth.study.design import design
 
-from conftest import CONFIGS, EXAMPLES
+from helpers import CONFIGS, EXAMPLES
 
 RGG = {"graph": "random-geometric", "range": 22.0, "box": [100, 100, 60], "seed": 3,
        "pins": {"every": 25, "reach_all": True}}
@@ -107,7 +105,7 @@ def test_random_geometric_lambda_min_is_verified_within_the_gap(dim, degree, n, 
     assert true - low <= (spectra.VERIFY_GAP + accuracy) * true
 
 
-def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path):
+def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path, cli):
     """Issue 15's failure at 10⁴ followers: before the certificate, `design` exited 3 with "λ0 =
     -15.1256: the structure matrices have no positive eigenvalue". Now it certifies, with λ0 within
     VERIFY_GAP below shift-invert Lanczos on the whole H."""
@@ -120,14 +118,14 @@ def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_pa
     radius = float(np.sqrt(5 / (1e4 * np.pi)))
     path.write_text(f"followers: 10000\ngenerate: {{graph: random-geometric, range: {radius!r}, "
                     "box: [1, 1], seed: 1, pins: {every: 100, reach_all: true}}\n")
-    result = CliRunner().invoke(main, ["design", str(path), "-o", str(tmp_path / "g.yaml")])
+    result = cli("design", path, "-o", tmp_path / "g.yaml")
     assert result.exit_code == 0, result.output
     lambda0 = yaml.safe_load((tmp_path / "g.yaml").read_text())["lambda0"]
     true, accuracy = shift_invert_lowest(sp.csr_matrix(topology_graphs(load_topology(path))[0].H))
     assert 0 < lambda0 <= true * (1 + accuracy) and true - lambda0 <= (spectra.VERIFY_GAP + accuracy) * true
 
 
-def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypatch, tmp_path):
+def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypatch, tmp_path, cli):
     """Conjugate gradients cut to one step cannot close the certificate: `design` exits 3 naming
     the failed bound, and never reports a negative λ0."""
     monkeypatch.setattr(spectra, "ENVELOPE_LIMIT", 0)
@@ -140,7 +138,7 @@ def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypat
     path = tmp_path / "rgg.yaml"
     path.write_text("followers: 400\ngenerate: {graph: random-geometric, range: 0.16, box: [1, 1, 1], seed: 1, "
                     "pins: {every: 100, reach_all: true}}\n")
-    result = CliRunner().invoke(main, ["design", str(path), "-o", str(tmp_path / "g.yaml")])
+    result = cli("design", path, "-o", tmp_path / "g.yaml")
     assert result.exit_code == 3 and "λ_min not verified" in result.output
     assert "no positive eigenvalue" not in result.output and "Traceback" not in result.output
     assert not (tmp_path / "g.yaml").exists()
@@ -246,11 +244,11 @@ def test_summaries_replace_lists_above_the_list_limit():
     assert all(m["eigenvalues"] is not None for m in small["modes"].values())
 
 
-def test_analyze_full_spectrum_flag_lists_every_eigenvalue(tmp_path):
+def test_analyze_full_spectrum_flag_lists_every_eigenvalue(tmp_path, cli):
     path = tmp_path / "ring.yaml"
     path.write_text("followers: 120\ngenerate: {graph: ring, pins: {every: 12}}\n")
-    summary = CliRunner().invoke(main, ["analyze", str(path)])
-    full = CliRunner().invoke(main, ["analyze", str(path), "--full-spectrum", "--json"])
+    summary = cli("analyze", path)
+    full = cli("analyze", path, "--full-spectrum", "--json")
     assert summary.exit_code == 0 and full.exit_code == 0
     assert "summarised" in summary.output and len(summary.output.splitlines()) < 10
     lam = json.loads(full.output)["modes"]["fixed"]["eigenvalues"]

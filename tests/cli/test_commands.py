@@ -9,11 +9,8 @@ import cvxpy as cp
 import numpy as np
 import pytest
 import yaml
-from click.testing import CliRunner
 
-from uuvsynth.cli.commands import main
-
-from conftest import CONFIGS, EXAMPLES
+from helpers import CONFIGS, EXAMPLES
 
 SWITCHING = str(CONFIGS / "paper_switching.yaml")
 FIXED = str(CONFIGS / "paper_fixed.yaml")
@@ -23,13 +20,10 @@ GAINS_KEYS = {"schema", "topology", "lambda0", "lambda0_mode", "modes", "design"
               "baseline", "certificate", "solver", "versions"}
 
 
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
 
-
-def test_design_writes_the_gains_file(tmp_path):
+def test_design_writes_the_gains_file(tmp_path, cli):
     out = tmp_path / "g.yaml"
-    r = run("design", SWITCHING, "-o", out)
+    r = cli("design", SWITCHING, "-o", out)
     assert r.exit_code == 0, r.output + r.stderr
     assert "CERTIFIED" in r.stdout and "ρ_obs = 0.2233" in r.stdout
     doc = yaml.safe_load(out.read_text())
@@ -57,9 +51,9 @@ def test_design_writes_the_gains_file(tmp_path):
     np.testing.assert_allclose(np.array(doc["observer"]["L"]), np.kron(np.c_[doc["observer"]["L_s"]], np.eye(5)))
 
 
-def test_design_json_prints_the_same_document(tmp_path):
+def test_design_json_prints_the_same_document(tmp_path, cli):
     out = tmp_path / "g.json"
-    r = run("design", FIXED, "-o", out, "--json")
+    r = cli("design", FIXED, "-o", out, "--json")
     assert r.exit_code == 0
     printed, written = json.loads(r.stdout), json.loads(out.read_text())
     assert printed["observer"] == written["observer"] and printed["certificate"] == written["certificate"]
@@ -67,54 +61,54 @@ def test_design_json_prints_the_same_document(tmp_path):
 
 
 @pytest.mark.parametrize("preset", ["--no-paper-strict", "--paper-strict"])
-def test_design_full_formulation_certifies_the_paper(tmp_path, preset):
+def test_design_full_formulation_certifies_the_paper(tmp_path, preset, cli):
     """Issue 15.4: this command exited 1 (observer LMI (80) residual 1.18e-07 against −5e-09)."""
     out = tmp_path / "g.yaml"
-    r = run("design", SWITCHING, "--formulation", "full", preset, "-o", out)
+    r = cli("design", SWITCHING, "--formulation", "full", preset, "-o", out)
     assert r.exit_code == 0, r.output + r.stderr
     doc = yaml.safe_load(out.read_text())
     assert doc["design"]["formulation"] == "full" and doc["certificate"]["certified"] is True
 
 
-def test_design_default_output_name(tmp_path, monkeypatch):
+def test_design_default_output_name(tmp_path, monkeypatch, cli):
     monkeypatch.chdir(tmp_path)
-    assert run("design", FIXED).exit_code == 0
+    assert cli("design", FIXED).exit_code == 0
     assert (tmp_path / "paper_fixed.gains.yaml").exists()
 
 
-def test_not_certified_is_written_with_reasons_and_exit_1(tmp_path):
+def test_not_certified_is_written_with_reasons_and_exit_1(tmp_path, cli):
     out = tmp_path / "g.yaml"
-    r = run("design", COUNTER, "-o", out)
+    r = cli("design", COUNTER, "-o", out)
     assert r.exit_code == 1
     assert "NOT CERTIFIED" in r.stdout
     cert = yaml.safe_load(out.read_text())["certificate"]
     assert cert["certified"] is False and any("monodromy rho_obs" in x for x in cert["reasons"])
 
 
-def test_overrides_reach_the_design(tmp_path):
+def test_overrides_reach_the_design(tmp_path, cli):
     out = tmp_path / "g.yaml"
-    r = run("design", SWITCHING, "-o", out, "--paper-strict", "--solver", "clarabel")
+    r = cli("design", SWITCHING, "-o", out, "--paper-strict", "--solver", "clarabel")
     assert r.exit_code == 0, r.stderr
     doc = yaml.safe_load(out.read_text())
     np.testing.assert_allclose(doc["observer"]["L_s"], [7.2232, 5.7930, 2.0360], rtol=5e-5)
     assert doc["design"]["paper_strict"] is True and doc["design"]["alpha_o"] == 0.0
-    r = run("design", SWITCHING, "-o", out, "--gamma", "-2")
+    r = cli("design", SWITCHING, "-o", out, "--gamma", "-2")
     assert r.exit_code == 2 and r.stderr.strip() == "uuvsynth: error: command line: --gamma: must be > 0, got -2.0"
 
 
-def test_solver_failure_is_exit_3_and_leaves_no_file(tmp_path, monkeypatch):
+def test_solver_failure_is_exit_3_and_leaves_no_file(tmp_path, monkeypatch, cli):
     def infeasible(self, *a, **k):
         self._status = cp.INFEASIBLE
 
     monkeypatch.setattr(cp.Problem, "solve", infeasible)
     out = tmp_path / "g.yaml"
-    r = run("design", FIXED, "-o", out)
+    r = cli("design", FIXED, "-o", out)
     assert r.exit_code == 3 and "infeasible" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
-def test_internal_error_is_one_line(monkeypatch):
-    import uuvsynth.cli.commands as cli
+def test_internal_error_is_one_line(monkeypatch, cli):
+    import uuvsynth.cli.commands as commands
     import uuvsynth.study.design
 
     def boom(*a, **k):
@@ -122,19 +116,19 @@ def test_internal_error_is_one_line(monkeypatch):
 
     monkeypatch.setattr(uuvsynth.study.design, "design", boom)
     monkeypatch.delenv("UUVSYNTH_DEBUG", raising=False)
-    r = run("design", FIXED, "-o", "/nonexistent-dir/g.yaml")
-    assert r.exit_code == cli.EXIT_INTERNAL
+    r = cli("design", FIXED, "-o", "/nonexistent-dir/g.yaml")
+    assert r.exit_code == commands.EXIT_INTERNAL
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1 and "kaboom" in r.stderr
 
 
-def test_unwritable_output_is_exit_2():
-    r = run("design", FIXED, "-o", "/nonexistent-dir/g.yaml")
+def test_unwritable_output_is_exit_2(cli):
+    r = cli("design", FIXED, "-o", "/nonexistent-dir/g.yaml")
     assert r.exit_code == 2 and "cannot write" in r.stderr
 
 
-def test_certify_exit_code_is_the_worst(tmp_path):
+def test_certify_exit_code_is_the_worst(tmp_path, cli):
     junit = tmp_path / "c.xml"
-    r = run("certify", SWITCHING, FIXED, COUNTER, CONFIGS / "example1.yaml", "--junit", junit)
+    r = cli("certify", SWITCHING, FIXED, COUNTER, CONFIGS / "example1.yaml", "--junit", junit)
     assert r.exit_code == 2
     lines = r.stdout.strip().splitlines()
     assert lines[0].startswith("PASS") and lines[2].startswith("FAIL") and lines[3].startswith("ERROR")
@@ -142,45 +136,45 @@ def test_certify_exit_code_is_the_worst(tmp_path):
     suite = ET.parse(junit).getroot()
     assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("4", "1", "1")
     assert len(suite.findall("testcase")) == 4
-    assert run("certify", SWITCHING, COUNTER).exit_code == 1
-    assert run("certify", SWITCHING, FIXED).exit_code == 0
+    assert cli("certify", SWITCHING, COUNTER).exit_code == 1
+    assert cli("certify", SWITCHING, FIXED).exit_code == 0
 
 
-def test_certify_json():
-    r = run("certify", SWITCHING, COUNTER, "--json")
+def test_certify_json(cli):
+    r = cli("certify", SWITCHING, COUNTER, "--json")
     doc = json.loads(r.stdout)
     assert [d["certified"] for d in doc] == [True, False]
     assert [d["exit_code"] for d in doc] == [0, 1]
     assert set(doc[0]) == {"file", "certified", "exit_code", "reasons"}
 
 
-def test_analyze_prints_spectrum_then_fails_for_example1():
-    r = run("analyze", CONFIGS / "example1.yaml")
+def test_analyze_prints_spectrum_then_fails_for_example1(cli):
+    r = cli("analyze", CONFIGS / "example1.yaml")
     assert r.exit_code == 2
     assert "spec(H) = [0, 0.381966, 2, 2.61803]" in r.stdout
     assert "followers 3, 4 are not reachable" in r.stderr
 
 
-def test_analyze_json_and_dwell_map():
-    r = run("analyze", COUNTER, "--dwell-map", "--points", "50", "--json")
+def test_analyze_json_and_dwell_map(cli):
+    r = cli("analyze", COUNTER, "--dwell-map", "--points", "50", "--json")
     assert r.exit_code == 0
     doc = json.loads(r.stdout)
     assert doc["assumption"]["holds"] is True
     m = doc["dwell_map"]
     assert len(m["dwell"]) == len(m["rho_obs"]) == len(m["rho_ctl"]) == 50
     assert m["stable"] and max(m["rho_obs"]) > 1
-    r = run("analyze", SWITCHING, "--dwell-map")
+    r = cli("analyze", SWITCHING, "--dwell-map")
     assert r.exit_code == 0 and "stable dwell times:" in r.stdout
 
 
-def test_dwell_map_needs_a_switching_set():
-    r = run("analyze", FIXED, "--dwell-map")
+def test_dwell_map_needs_a_switching_set(cli):
+    r = cli("analyze", FIXED, "--dwell-map")
     assert r.exit_code == 2 and "needs a switching set" in r.stderr
 
 
 @pytest.mark.parametrize("command", ["design", "certify", "analyze", "verify", "whatif"])
-def test_help_shows_an_example(command):
-    r = run(command, "--help")
+def test_help_shows_an_example(command, cli):
+    r = cli(command, "--help")
     assert r.exit_code == 0 and "Examples:" in r.stdout and f"uuvsynth {command} configs/" in r.stdout
 
 
@@ -192,14 +186,14 @@ def test_python_dash_m(tmp_path):
     assert r.returncode == 0 and r.stdout.startswith("PASS")
 
 
-def test_outputs_get_normal_permissions_and_devices_are_not_replaced(tmp_path):
+def test_outputs_get_normal_permissions_and_devices_are_not_replaced(tmp_path, cli):
     import os
     import stat
 
     out = tmp_path / "g.yaml"
     mask = os.umask(0o022)
     try:
-        assert run("design", FIXED, "-o", out).exit_code == 0
+        assert cli("design", FIXED, "-o", out).exit_code == 0
     finally:
         os.umask(mask)
     assert stat.S_IMODE(out.stat().st_mode) == 0o644  # not the 0600 of a temporary file
@@ -210,6 +204,6 @@ def test_outputs_get_normal_permissions_and_devices_are_not_replaced(tmp_path):
     got = []
     reader = threading.Thread(target=lambda: got.append(open(fifo, "rb").read()))
     reader.start()
-    assert run("design", FIXED, "-o", fifo).exit_code == 0
+    assert cli("design", FIXED, "-o", fifo).exit_code == 0
     reader.join(10)
     assert stat.S_ISFIFO(fifo.stat().st_mode) and got and got[0].startswith(b"schema: uuvsynth/gains/1")

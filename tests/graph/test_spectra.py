@@ -12,7 +12,7 @@ from uuvsynth.graph.spectra import analyze, check_assumptions, mode_spectrum
 from uuvsynth.graph.topology import mode_graph
 from uuvsynth.io.config import Mode, load_topology, parse_topology
 
-from conftest import CONFIGS
+from helpers import CONFIGS
 
 SQRT5 = np.sqrt(5.0)
 

@@ -6,13 +6,11 @@ import math
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from uuvsynth.cli.commands import main
 from uuvsynth.errors import ConfigError
 from uuvsynth.io.config import DesignSettings, load_topology, override_design, parse_topology
 
-from conftest import BAD, CONFIGS
+from helpers import BAD, CONFIGS
 
 BAD_FILES = sorted(BAD.glob("*.yaml"))
 
@@ -29,9 +27,9 @@ def test_corpus_is_large_enough():
 
 
 @pytest.mark.parametrize("path", BAD_FILES, ids=lambda p: p.stem)
-def test_bad_file_one_line_exit_2_no_output(path, tmp_path):
+def test_bad_file_one_line_exit_2_no_output(path, tmp_path, cli):
     out = tmp_path / "gains.yaml"
-    result = CliRunner().invoke(main, ["design", str(path), "-o", str(out)])
+    result = cli("design", path, "-o", out)
     assert result.exit_code == 2, result.output
     err = result.stderr.strip()
     assert len(err.splitlines()) == 1, err
@@ -43,8 +41,8 @@ def test_bad_file_one_line_exit_2_no_output(path, tmp_path):
 
 
 @pytest.mark.parametrize("path", BAD_FILES, ids=lambda p: p.stem)
-def test_certify_reports_bad_file_without_traceback(path):
-    result = CliRunner().invoke(main, ["certify", str(path)])
+def test_certify_reports_bad_file_without_traceback(path, cli):
+    result = cli("certify", path)
     assert result.exit_code == 2
     assert "Traceback" not in result.output + result.stderr
 
@@ -182,32 +180,32 @@ def test_strings_that_are_not_numbers_still_fail(tmp_path, text, expected):
         load_topology(p)
 
 
-def test_gains_files_read_yaml_12_floats(tmp_path):
+def test_gains_files_read_yaml_12_floats(tmp_path, cli):
     from uuvsynth.report.certification import read_gains
 
     text = (CONFIGS / "paper_fixed.yaml").read_text()
     src = tmp_path / "t.yaml"
     src.write_text(text)
     gains = tmp_path / "g.yaml"
-    assert CliRunner().invoke(main, ["design", str(src), "-o", str(gains)]).exit_code == 0
+    assert cli("design", src, "-o", gains).exit_code == 0
     doc = gains.read_text().replace("L_s: [", "L_s: [5e1, 2e2, 2.7e2] #", 1)
     gains.write_text(doc)
     g = read_gains(gains)
     np.testing.assert_array_equal(g.deployed.gains.L_s, [50.0, 200.0, 270.0])
 
 
-def test_sizes_the_machine_cannot_hold_are_refused_at_once(tmp_path):
+def test_sizes_the_machine_cannot_hold_are_refused_at_once(tmp_path, cli):
     import time
 
     p = tmp_path / "huge.yaml"
     p.write_text("followers: 100000000\nedges: [[1, 2]]\nleader: [1]\n")
     start = time.perf_counter()
-    r = CliRunner().invoke(main, ["design", str(p)])
+    r = cli("design", p)
     assert time.perf_counter() - start < 2.0  # refused before any work, on any machine
     assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "followers: a topology of 100,000,000 followers" in r.stderr and "GB, more than the" in r.stderr
     p.write_text("followers: 2\nedges: [[1, 2]]\nleader: [1]\nverify: {duration: 1e6}\n")
-    r = CliRunner().invoke(main, ["verify", str(p)])
+    r = cli("verify", p)
     assert r.exit_code == 2
     assert ("verify.duration: 1e+06 s at dt = 0.001 s is 1e+09 time steps, "
             "more than the 2e+07") in r.stderr

@@ -12,7 +12,7 @@ from uuvsynth.errors import ConfigError
 from uuvsynth.graph.topology import topology_graphs, union_graph
 from uuvsynth.io.config import load_topology, parse_topology
 
-from conftest import DATA, EXAMPLES
+from helpers import DATA, EXAMPLES
 
 
 def build(n: int, **generate):

@@ -9,11 +9,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from scipy.optimize import linprog
 from scipy.signal import step
 
-from uuvsynth.cli.commands import main
 from uuvsynth.io.config import load_topology
 from uuvsynth.io.scenario import ACTUATOR_PRESETS, ActuatorSettings, DisturbanceTerm
 from uuvsynth.sim.actuators import PRESETS, BlueROV2HeavyActuators, Remus100Actuators, resolve
@@ -22,7 +20,7 @@ from uuvsynth.sim.simulation import disturbance_for
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import BAD, DATA
+from helpers import BAD, DATA
 
 
 def test_remus100_limits_follow_from_the_cited_data():
@@ -137,17 +135,17 @@ def test_every_preset_resolves_and_bounds_the_linear_model():
     assert "BlueROV2 Heavy" in act.source
 
 
-def test_verify_flies_the_bluerov2_preset_from_the_command_line():
-    r = CliRunner().invoke(main, ["verify", str(DATA / "short_fixed.yaml"), "--model", "nonlinear", "--no-baseline",
-                                  "--duration", "1", "--actuators", "bluerov2-heavy", "--json"])
+def test_verify_flies_the_bluerov2_preset_from_the_command_line(cli):
+    r = cli("verify", DATA / "short_fixed.yaml", "--model", "nonlinear", "--no-baseline",
+            "--duration", "1", "--actuators", "bluerov2-heavy", "--json")
     assert r.exit_code in (0, 1), r.stderr
     act = json.loads(r.stdout)["impairments"]["actuators"]
     assert "BlueROV2 Heavy preset" in act["source"]
     np.testing.assert_allclose(act["limits"], BlueROV2HeavyActuators().limits(), rtol=1e-12)
 
 
-def test_unknown_preset_is_one_line_exit_2_naming_the_presets():
-    r = CliRunner().invoke(main, ["verify", str(BAD / "actuators_preset_typo.yaml")])
+def test_unknown_preset_is_one_line_exit_2_naming_the_presets(cli):
+    r = cli("verify", BAD / "actuators_preset_typo.yaml")
     assert r.exit_code == 2, r.stdout
     err = r.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in r.stdout + r.stderr

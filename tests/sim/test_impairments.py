@@ -16,7 +16,7 @@ from uuvsynth.sim.models import NOMINAL
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import CONFIGS, DATA
+from helpers import CONFIGS, DATA
 
 DT = 1e-3
 

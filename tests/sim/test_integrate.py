@@ -19,7 +19,7 @@ from uuvsynth.io.scenario import ActuatorSettings, CommsSettings, SensingSetting
 from uuvsynth.lmi.channel import Gains
 from uuvsynth.sim.simulation import Run, simulate_runs
 
-from conftest import DATA, run_once
+from helpers import DATA, run_once
 
 REALISTIC = DATA.parent.parent / "configs" / "paper_switching_realistic.yaml"
 RUNS = (Run("linear", "deso"), Run("linear", "baseline"))

@@ -24,7 +24,7 @@ from uuvsynth.sim.simulation import (
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import run_metrics
 
-from conftest import CONFIGS
+from helpers import CONFIGS
 
 CONST_D = (0.2, -0.15, 0.1, 0.02, -0.03)
 

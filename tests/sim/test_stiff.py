@@ -22,7 +22,7 @@ from uuvsynth.sim.simulation import InitialState
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import DATA
+from helpers import DATA
 
 RING = DATA / "ring100_one_pin.yaml"
 N, T, REC = 100, 5.0, 0.01  # followers, duration (s), record interval (s)

@@ -8,9 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from click.testing import CliRunner
 
-from uuvsynth.cli.commands import main
 from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.report.sweeps import results_csv
 from uuvsynth.sim.simulation import mode_signal
@@ -18,7 +16,7 @@ from uuvsynth.study.design import design
 from uuvsynth.study.montecarlo import MonteCarlo, RunOutcome, monte_carlo, wilson
 from uuvsynth.study.sweep import evaluate, load_sweep, run_sweep
 
-from conftest import CONFIGS, run_once
+from helpers import CONFIGS, run_once
 
 # A quick scenario: the paper's fixed fleet on the double integrator for 3 s.
 QUICK = {"model": "linear", "baseline": False, "duration": 3.0, "record_dt": 0.05}
@@ -47,17 +45,17 @@ def test_exit_code_follows_min_pass_rate():
     assert MonteCarlo(runs, 1.0, "").worst.seed in (0, 4)  # a failed run, not a passing one
 
 
-def test_cli_runs_exit_code_and_json(tmp_path):
+def test_cli_runs_exit_code_and_json(tmp_path, cli):
     path = tmp_path / "t.yaml"
     path.write_text(yaml.safe_dump(quick(thresholds={"e_p": 1e-9})))  # every run fails
-    fails = CliRunner().invoke(main, ["verify", str(path), "--runs", "3", "--json"])
+    fails = cli("verify", path, "--runs", "3", "--json")
     assert fails.exit_code == 1, fails.output
     doc = yaml.safe_load(fails.stdout)["monte_carlo"]
     assert doc["runs"] == 3 and doc["passed"] == 0 and doc["ci95"] == pytest.approx(list(wilson(0, 3)))
     assert [r["seed"] for r in doc["realisations"]] == [0, 1, 2]
     path.write_text(yaml.safe_dump(quick(thresholds={"e_p": 1e-9}, min_pass_rate=0.0)))
-    assert CliRunner().invoke(main, ["verify", str(path), "--runs", "3"]).exit_code == 0
-    bad = CliRunner().invoke(main, ["verify", str(path), "--runs", "0"])
+    assert cli("verify", path, "--runs", "3").exit_code == 0
+    bad = cli("verify", path, "--runs", "0")
     assert bad.exit_code == 2 and "--runs" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
@@ -124,9 +122,9 @@ GRID = ("runs: 2\ngrid:\n  design.observer_decay: [1.0, 2.0]\n  verify.sensing.n
     ("grdi: {design.gamma: [1]}\n", "did you mean 'grid'"),
     ("random: {count: 3, axes: {design.gamma: [2, 1]}}\n", "random.axes.design.gamma: need low < high"),
 ])
-def test_bad_sweep_files_exit_2_in_one_line(tmp_path, body, where):
+def test_bad_sweep_files_exit_2_in_one_line(tmp_path, body, where, cli):
     path = write_sweep(tmp_path, body)
-    result = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1"])
+    result = cli("sweep", path, "-o", tmp_path / "out", "--workers", "1")
     assert result.exit_code == 2, result.output
     err = result.stderr.strip()
     assert len(err.splitlines()) == 1 and str(path) in err and where in err, err
@@ -169,9 +167,9 @@ def test_one_and_two_workers_give_identical_csv(tmp_path):
     assert two.computed == 4 and results_csv(one) == results_csv(two)
 
 
-def test_sweep_cli_writes_results(tmp_path):
+def test_sweep_cli_writes_results(tmp_path, cli):
     path = write_sweep(tmp_path, GRID)
-    result = CliRunner().invoke(main, ["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "1"])
+    result = cli("sweep", path, "-o", tmp_path / "out", "--workers", "1")
     assert result.exit_code == 0, result.output
     csv_lines = (tmp_path / "out" / "results.csv").read_text().splitlines()
     assert len(csv_lines) == 5 and csv_lines[0].startswith("index,design.observer_decay,verify.sensing.noise,certified")
@@ -180,12 +178,12 @@ def test_sweep_cli_writes_results(tmp_path):
     assert (tmp_path / "out" / "heatmap.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_tune_is_certified_and_no_worse_than_the_default(tmp_path):
+def test_tune_is_certified_and_no_worse_than_the_default(tmp_path, cli):
     top = tmp_path / "top.yaml"
     top.write_text(yaml.safe_dump(quick(sensing={"rate": 20, "noise": 0.02})))
     out = tmp_path / "tuned.gains.yaml"
     args = ["tune", str(top), "--runs", "2", "--budget", "4", "--workers", "1", "-o", str(out)]
-    result = CliRunner().invoke(main, args)
+    result = cli(*args)
     assert result.exit_code == 0, result.output
     gains = yaml.safe_load(out.read_text())
     best = gains["search"]["best"]
@@ -193,7 +191,7 @@ def test_tune_is_certified_and_no_worse_than_the_default(tmp_path):
     assert best["certified"] and best["e_p_p95"] <= default["e_p_p95"] + 1e-12
     assert gains["search"]["evaluated"] == 4 and gains["certificate"]["certified"]
     # a tuned gains file is a normal gains file for its topology
-    check = CliRunner().invoke(main, ["certify", "--gains", str(out), str(top)])
+    check = cli("certify", "--gains", out, top)
     assert check.exit_code == 0, check.output
 
 

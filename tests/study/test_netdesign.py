@@ -1,7 +1,7 @@
 """design.for_network (uuvsynth.study.netdesign): gains certified for the declared network.
 
 The chosen gains are re-certified here without the module under test: the network's period map by
-the step-by-step simulation of tests/test_netcert.py (``Brute``, written from the README, not from
+the step-by-step simulation of tests/network_reference.py (``Brute``, written from the README, not from
 netcert.py), the decay at every eigenvalue and the switching monodromy with dense NumPy/SciPy
 eigenvalues and exponentials of the lifted error dynamics.
 """
@@ -13,12 +13,9 @@ import math
 
 import numpy as np
 import pytest
-from certificate.test_netcert import Brute
-from click.testing import CliRunner
 from scipy.linalg import expm
 
 import uuvsynth
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.topology import topology_graphs
 from uuvsynth.io.scenario import ActuatorSettings
 from uuvsynth.lmi.channel import A_0s, A_s, B_0s, C_s, Gains
@@ -26,7 +23,8 @@ from uuvsynth.sim.closedloop import Run
 from uuvsynth.sim.simulation import simulate_runs
 from uuvsynth.study.netdesign import design_for_network, pole_gains
 
-from conftest import BAD, DATA
+from helpers import BAD, DATA
+from network_reference import Brute
 
 SMALL = DATA / "for_network_small.yaml"
 
@@ -120,35 +118,35 @@ def test_peak_input_bound_holds_in_simulation(small):
     assert np.all(peak <= d.chosen.peak), (peak, d.chosen.peak)
 
 
-def test_cli_writes_the_search_and_certify_accepts_the_file(tmp_path, small):
+def test_cli_writes_the_search_and_certify_accepts_the_file(tmp_path, small, cli):
     out = tmp_path / "g.json"
-    r = CliRunner().invoke(main, ["design", str(SMALL), "-o", str(out), "--budget", "30"])
+    r = cli("design", SMALL, "-o", out, "--budget", "30")
     assert r.exit_code == 0, r.output
     assert "frontier (ρ_net → predicted e_p)" in r.stdout and "peak input" in r.stdout
     doc = json.loads(out.read_text())
     search = doc["search"]
     assert search["chosen"]["status"] == "chosen" and len(search["candidates"]) > 100
     assert doc["design"]["for_network"] is True
-    c = CliRunner().invoke(main, ["certify", "--gains", str(out), str(SMALL)])
+    c = cli("certify", "--gains", out, SMALL)
     assert c.exit_code == 0, c.output  # the recorded decay rates are achieved, the network certified
 
 
 @pytest.mark.parametrize("name, key", [("design_for_network_without_network", "design.for_network"),
                                        ("design_budget_negative", "design.budget")])
-def test_bad_inputs_exit_2_one_line(name, key, tmp_path):
+def test_bad_inputs_exit_2_one_line(name, key, tmp_path, cli):
     out = tmp_path / "g.yaml"
-    r = CliRunner().invoke(main, ["design", str(BAD / f"{name}.yaml"), "-o", str(out)])
+    r = cli("design", BAD / f"{name}.yaml", "-o", out)
     assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1 and key in r.stderr
     assert "Traceback" not in r.output + r.stderr and not out.exists()
 
 
-def test_negative_budget_option_exit_2(tmp_path):
-    r = CliRunner().invoke(main, ["design", str(SMALL), "--budget", "-1", "-o", str(tmp_path / "g.yaml")])
+def test_negative_budget_option_exit_2(tmp_path, cli):
+    r = cli("design", SMALL, "--budget", "-1", "-o", tmp_path / "g.yaml")
     assert r.exit_code == 2 and "--budget" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
 
 
-def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path):
+def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path, cli):
     # Broadcasts at 0.5 Hz arriving 1.5 s late: no gain of the search keeps the loop stable.
     doc = uuvsynth.load_topology(SMALL)
     text = SMALL.read_text().replace("comms: {rate: 5, delay: 0.2, extrapolate: true}",
@@ -157,16 +155,16 @@ def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path):
     path = tmp_path / "slow.yaml"
     path.write_text(text)
     out = tmp_path / "g.yaml"
-    r = CliRunner().invoke(main, ["design", str(path), "-o", str(out)])
+    r = cli("design", path, "-o", out)
     assert r.exit_code == 1, r.output
     assert len(r.stderr.strip().splitlines()) == 1 and "ρ_net" in r.stderr
     assert not out.exists()
 
 
 @pytest.mark.slow
-def test_tune_starts_from_the_network_design_and_filters_by_the_network_certificate(tmp_path):
+def test_tune_starts_from_the_network_design_and_filters_by_the_network_certificate(tmp_path, cli):
     out = tmp_path / "t.json"
-    r = CliRunner().invoke(main, ["tune", str(SMALL), "--runs", "1", "--budget", "2", "--workers", "1", "-o", str(out)])
+    r = cli("tune", SMALL, "--runs", "1", "--budget", "2", "--workers", "1", "-o", out)
     assert r.exit_code == 0, r.output
     doc = json.loads(out.read_text())
     first, lmi = doc["search"]["candidates"]

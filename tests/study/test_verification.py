@@ -13,7 +13,7 @@ from uuvsynth.io.scenario import DisturbanceTerm, Thresholds, VerifySettings, ov
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import CONFIGS, DATA, TWO_MODE_COUNTEREXAMPLE
+from helpers import CONFIGS, DATA, TWO_MODE_COUNTEREXAMPLE
 
 
 @pytest.fixture(scope="module")

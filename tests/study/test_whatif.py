@@ -7,12 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uuvsynth.certificate.recertify import Deployed, certify_gains
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.kernel import component_labels
 from uuvsynth.graph.suggest import suggest
 from uuvsynth.graph.topology import mode_graph
@@ -31,11 +29,7 @@ from uuvsynth.study.whatif import (
     without,
 )
 
-from conftest import CONFIGS, EXAMPLES
-
-
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
+from helpers import CONFIGS, EXAMPLES
 
 
 def line(n: int):
@@ -59,7 +53,7 @@ def smallest_positive(top) -> float:
     return float(lam[sum(not c.pinned for c in g.components)])
 
 
-def test_every_link_loss_of_a_line_disconnects():
+def test_every_link_loss_of_a_line_disconnects(cli):
     top = line(5)
     w = what_if(top, gains_for(0.05))
     links = [r for r in w.singles if r.failures[0].kind == "link"]
@@ -68,7 +62,7 @@ def test_every_link_loss_of_a_line_disconnects():
     cut = {r.failures[0].nodes: r.unreachable for r in links}
     assert cut[("2", "3")] == ("3", "4", "5")
     assert not w.secure and w.exit_code == 1
-    r = run("whatif", CONFIGS / "paper_fixed.yaml")
+    r = cli("whatif", CONFIGS / "paper_fixed.yaml")
     assert r.exit_code == 1 and r.stdout.strip().splitlines()[-1].startswith("N-1 NOT secure: 7/8 single failures")
 
 
@@ -157,8 +151,8 @@ def test_pairs_are_all_double_failures_when_few():
     assert all(len(r.failures) == 2 for r in w.pairs)
 
 
-def test_whatif_json(tmp_path):
-    r = run("whatif", CONFIGS / "ring8.yaml", "--json")
+def test_whatif_json(tmp_path, cli):
+    r = cli("whatif", CONFIGS / "ring8.yaml", "--json")
     doc = json.loads(r.stdout)
     assert r.exit_code == doc["exit_code"] == (0 if doc["secure"] else 1)
     assert len(doc["singles"]) == 8 + 1 + 8
@@ -226,12 +220,12 @@ def test_suggest_link_sensitivity_matches_a_finite_difference():
     assert abs((np.linalg.eigvalsh(H)[0] - lam[0]) / h - (u[i] - u[j]) ** 2) <= fd_allowance(lam, U, v, h)
 
 
-def test_analyze_suggest_cli():
-    r = run("analyze", CONFIGS / "paper_switching.yaml", "--suggest", "2", "--json")
+def test_analyze_suggest_cli(cli):
+    r = cli("analyze", CONFIGS / "paper_switching.yaml", "--suggest", "2", "--json")
     assert r.exit_code == 0
     doc = json.loads(r.stdout)
     assert doc["suggestions"] and all(s["lambda_min_after"] > s["lambda_min_before"] for s in doc["suggestions"])
-    r = run("analyze", CONFIGS / "ring8.yaml", "--suggest", "1")
+    r = cli("analyze", CONFIGS / "ring8.yaml", "--suggest", "1")
     assert "λ0 with every suggestion: 0.0725298 →" in r.stdout
 
 
@@ -255,8 +249,8 @@ def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkey
     assert "`uuvsynth analyze longline.yaml --suggest 3`" in msg
 
 
-def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_stable(tmp_path):
-    r = run("design", "examples/a74_counterexample.yaml", "-o", tmp_path / "g.yaml")
+def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_stable(tmp_path, cli):
+    r = cli("design", "examples/a74_counterexample.yaml", "-o", tmp_path / "g.yaml")
     hint = next(x for x in r.stdout.splitlines() if x.startswith("  hint:"))
     assert "in A {2}; in B {1, 2}" in hint and "stable common dwell times per mode: [" in hint
 
@@ -268,13 +262,13 @@ def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_st
 RING6 = EXAMPLES / "ring6_two_pinned.yaml"
 
 
-def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_not():
+def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_not(cli):
     """Both readings on one ring: gains designed for the intact ring (min-gain, tight at its λ0) break
     on every loss that lowers λ0; a design per degraded topology certifies every one."""
-    nominal = run("whatif", RING6)
+    nominal = cli("whatif", RING6)
     assert nominal.exit_code == 1
     assert nominal.stdout.strip().splitlines()[-1].startswith("N-1 NOT secure: ")
-    redesigned = run("whatif", RING6, "--redesign")
+    redesigned = cli("whatif", RING6, "--redesign")
     assert redesigned.exit_code == 0, redesigned.output
     assert redesigned.stdout.strip().splitlines()[-1] == (
         "N-1 securable by redesign: 14/14 single failures have a certified design")
@@ -367,7 +361,7 @@ def test_redesign_of_a_schedule_whose_redesigned_gains_fail_the_monodromy():
     assert all(w.verdict(x) == "unreachable" for x in w.singles if x is not r)
 
 
-def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch):
+def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch, cli):
     from uuvsynth.errors import SolverError
     from uuvsynth.lmi import synthesis
 
@@ -375,20 +369,20 @@ def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch)
         raise SolverError("observer LMI (62): solver CLARABEL failed (numerical trouble)")
 
     monkeypatch.setattr(synthesis, "synthesize", broken)
-    r = run("whatif", RING6, "--redesign")
+    r = cli("whatif", RING6, "--redesign")
     assert r.exit_code == 3 and r.stdout == ""
     assert r.stderr.startswith(f"uuvsynth: error: {RING6} without ") and r.stderr.count("\n") == 1
     assert "solver CLARABEL failed" in r.stderr
 
 
-def test_redesign_with_gains_is_a_usage_error(tmp_path):
-    r = run("whatif", RING6, "--redesign", "--gains", tmp_path / "any.gains.yaml")
+def test_redesign_with_gains_is_a_usage_error(tmp_path, cli):
+    r = cli("whatif", RING6, "--redesign", "--gains", tmp_path / "any.gains.yaml")
     assert r.exit_code == 2 and r.stdout == ""
     assert r.stderr.startswith("uuvsynth: error: --redesign designs new gains") and r.stderr.count("\n") == 1
 
 
-def test_redesign_json_and_pairs():
-    r = run("whatif", RING6, "--redesign", "--pairs", "--json")
+def test_redesign_json_and_pairs(cli):
+    r = cli("whatif", RING6, "--redesign", "--pairs", "--json")
     doc = json.loads(r.stdout)
     assert r.exit_code == doc["exit_code"] == 0 and doc["reading"] == "redesign" and doc["secure"]
     assert doc["design"]["alpha_o"] == 2.0 and doc["design"]["syntheses"] >= 1
@@ -402,7 +396,7 @@ def test_redesign_json_and_pairs():
     for p in doc["pairs"]["results"]:
         assert (p["verdict"] == "unreachable") == bool(p["unreachable"])
         assert p["gains"] is None if p["unreachable"] else p["gains"] is not None
-    plain = json.loads(run("whatif", RING6, "--json").stdout)
+    plain = json.loads(cli("whatif", RING6, "--json").stdout)
     assert plain["reading"] == "gains" and "verdict" not in plain["singles"][0]
 
 

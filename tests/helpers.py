@@ -1,0 +1,66 @@
+"""Shared constants and helpers of the test modules (``from helpers import …``; fixtures are in conftest.py).
+
+The test directories are not packages: pytest puts ``tests/`` on ``sys.path`` when it loads
+conftest.py, which makes this module importable from every ``tests/<subpackage>/`` file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+EXAMPLES = ROOT / "examples"
+BAD = ROOT / "tests" / "bad_configs"
+DATA = ROOT / "tests" / "data"
+
+# A74: jointly connected (leader → 1 in A, 1–2 in B), no mode connected on its own.
+TWO_MODE_COUNTEREXAMPLE = {
+    "name": "a74-counterexample",
+    "followers": [1, 2],
+    "modes": {"A": {"leader": [1]}, "B": {"edges": [[1, 2]]}},
+    "schedule": {"sequence": ["A", "B"], "dwell": 0.5, "order": "cyclic"},
+}
+
+
+def with_dwell(doc: dict, dwell) -> dict:
+    return {**doc, "schedule": {**doc["schedule"], "dwell": dwell}}
+
+
+def eig_conditioning(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Eigenvalues of M (n, n) with what their rounding error depends on.
+
+    LAPACK balances M (a diagonal similarity B, same eigenvalues) and its QR algorithm returns the
+    eigenvalues of ``B + E`` with ``‖E‖ ≤ η = n²·eps·‖B‖_F``; a simple or semisimple eigenvalue moves
+    by at most its condition number κ = 1/|yᴴx| (unit left and right vectors) times η, to first order.
+
+    Returns
+    -------
+    w : ndarray, shape (n,), complex
+    kappa : ndarray, shape (n,)
+        ∞ at a defective eigenvalue.
+    eta : float
+        The backward error bound η.
+    norm : float
+        ‖B‖_F.
+    """
+    n = len(M)
+    with np.errstate(invalid="ignore"):  # scipy casts the scale's exponents; harmless for finite M
+        B = sla.matrix_balance(M, permute=False)[0]
+    norm = float(np.linalg.norm(B))
+    w, vl, vr = sla.eig(B, left=True, right=True)
+    with np.errstate(divide="ignore"):
+        kappa = 1 / np.abs(np.einsum("ij,ij->j", vl.conj(), vr))
+    return w, kappa, n * n * np.finfo(float).eps * norm, norm
+
+
+def run_once(topology, gains, settings, seed: int):
+    """Realisation ``seed`` alone, as plain numbers: a one-run Monte-Carlo never takes the batched path."""
+    from dataclasses import replace
+
+    from uuvsynth.study.montecarlo import monte_carlo
+
+    return monte_carlo(topology, gains, replace(settings, seed=seed), runs=1).outcomes[0]
