@@ -10,12 +10,16 @@ from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 EXAMPLES = ROOT / "examples"
 BAD = ROOT / "tests" / "bad_configs"
 DATA = ROOT / "tests" / "data"
+
+# A quick scenario: the paper's fixed fleet on the double integrator for 3 s.
+QUICK = {"model": "linear", "baseline": False, "duration": 3.0, "record_dt": 0.05}
 
 # A74: jointly connected (leader → 1 in A, 1–2 in B), no mode connected on its own.
 TWO_MODE_COUNTEREXAMPLE = {
@@ -24,6 +28,13 @@ TWO_MODE_COUNTEREXAMPLE = {
     "modes": {"A": {"leader": [1]}, "B": {"edges": [[1, 2]]}},
     "schedule": {"sequence": ["A", "B"], "dwell": 0.5, "order": "cyclic"},
 }
+
+
+def quick(path=CONFIGS / "paper_fixed.yaml", **verify) -> dict:
+    """The topology document at ``path`` with the QUICK scenario and ``verify`` over its ``verify``."""
+    doc = yaml.safe_load(Path(path).read_text())
+    doc["verify"] = {**doc.get("verify", {}), **QUICK, **verify}
+    return doc
 
 
 def with_dwell(doc: dict, dwell) -> dict:
