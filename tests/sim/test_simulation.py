@@ -17,7 +17,6 @@ from uuvsynth.sim.simulation import (
     InitialState,
     Run,
     mode_signal,
-    paper_disturbance,
     simulate,
     simulate_runs,
 )
@@ -106,34 +105,62 @@ def test_baseline_has_no_observer_and_keeps_an_offset():
     np.testing.assert_allclose(tr.p[-1] - tr.p0[-1], expected, rtol=1e-4, atol=1e-6)
 
 
-def test_paper_disturbance_profile():
-    dist = paper_disturbance(4)
-    s = 1 + 0.25 * np.arange(4)[:, None]
-    wave = 0.05 * np.sin(0.5 * 3.0) * np.array([1, 1, 1, 0.2, 0.2])
-    np.testing.assert_allclose(dist.value(3.0, 3.0), s * [0.20, 0.15, 0.10, 0.02, 0.02] + wave)
-    wave = 0.05 * np.sin(0.5 * 20.0) * np.array([1, 1, 1, 0.2, 0.2])
-    np.testing.assert_allclose(dist.value(20.0, 20.0), s * [-0.10, 0.25, -0.15, -0.03, 0.03] + wave)
-    # The step belongs to the grid step that starts at 15 s, not to the stages of the one before.
-    assert np.allclose(dist.value(15.0, 14.999)[:, 0], s[:, 0] * 0.2 + 0.05 * np.sin(7.5))
+def paper_profile(t: np.ndarray, n: int) -> np.ndarray:
+    """d_i(t) of (98), written from SPEC B4: (samples, n, 5), the second constant from 15 s on."""
+    t = np.asarray(t)[:, None, None]
+    s = 1 + 0.25 * np.arange(n)[:, None]
+    c = np.where(t < 15.0, np.array([0.20, 0.15, 0.10, 0.02, 0.02]), np.array([-0.10, 0.25, -0.15, -0.03, 0.03]))
+    return s * c + 0.05 * np.sin(0.5 * t) * np.array([1, 1, 1, 0.2, 0.2])
 
 
-def test_custom_disturbance_terms_and_followers():
-    top = parse_topology({
-        "followers": 2, "edges": [[1, 2]], "leader": [1],
-        "verify": {"disturbance": [
-            {"type": "constant", "value": [1, 0, 0, 0, 0]},
-            {"type": "step", "time": 2.0, "value": [0, 1, 0, 0, 0], "followers": [2]},
-            {"type": "sinusoid", "value": [0, 0, 1, 0, 0], "frequency": 2.0, "phase": 0.5},
-        ]},
-    }, "t.yaml")
-    from uuvsynth.sim.simulation import disturbance_for
+def custom_profile(t: np.ndarray) -> np.ndarray:
+    """The three terms of ``CUSTOM`` summed by hand, for followers 1 and 2: (samples, 2, 5)."""
+    d = np.zeros((len(t), 2, 5))
+    d[:, :, 0] = 1.0
+    d[:, 1, 1] = np.asarray(t) >= 2.0
+    d[:, :, 2] = np.sin(2.0 * np.asarray(t) + 0.5)[:, None]
+    return d
 
-    dist = disturbance_for(top.verify, 2)
-    v = dist.value(3.0, 3.0)
-    np.testing.assert_allclose(v[:, 0], [1, 1])
-    np.testing.assert_allclose(v[:, 1], [0, 1])
-    np.testing.assert_allclose(v[:, 2], np.sin(6.5))
-    assert dist.value(1.0, 1.0)[1, 1] == 0.0
+
+CUSTOM = {
+    "followers": 2, "edges": [[1, 2]], "leader": [1],
+    "verify": {"disturbance": [
+        {"type": "constant", "value": [1, 0, 0, 0, 0]},
+        {"type": "step", "time": 2.0, "value": [0, 1, 0, 0, 0], "followers": [2]},
+        {"type": "sinusoid", "value": [0, 0, 1, 0, 0], "frequency": 2.0, "phase": 0.5},
+    ]},
+}
+
+
+@pytest.mark.parametrize("case", ["paper", "custom"])
+def test_the_plant_feels_the_declared_disturbance(case):
+    """The disturbance the simulated plant feels, ``d = η̈ − u`` as recorded (SPEC B4), is the declared
+    profile at every record instant (steps on from their time, the last instant included) — the
+    simulator's own disturbance path (constant and step parts per grid segment, sines inside each
+    stage) against the profile written out here.
+
+    Linear rows: ``η̈ = u + d`` is one addition, so ``(u + d) − u`` is d within eps·(|u| + |d|) and a
+    few eps of the profile's own arithmetic: 8 eps. Nonlinear rows with a matched plant: τ_d = M J⁻¹ d
+    passes the linearisation (48) and the plant, whose terms are at most as large as the largest input:
+    64 eps of max |u|.
+    """
+    if case == "paper":
+        top = load_topology(CONFIGS / "paper_fixed.yaml")
+        s = VerifySettings(duration=16.0, dt=0.05, record_dt=0.25, disturbance="paper")  # the step at 15 s inside
+    else:
+        top = parse_topology(CUSTOM, "custom.yaml")
+        s = replace(top.verify, duration=4.0, dt=0.05, record_dt=0.25)
+    d = design(top)
+    runs = (Run("linear", "deso"), Run("nonlinear", "deso"))
+    eps = np.finfo(float).eps
+    for tr in simulate_runs(top, d.analysis.graphs, d.synthesis.gains, runs, settings=s, record=True):
+        ref = paper_profile(tr.t, top.n_followers) if case == "paper" else custom_profile(tr.t)
+        assert tr.t[-1] == s.duration and np.any(tr.t == (15.0 if case == "paper" else 2.0))
+        err = np.abs(tr.d - ref)
+        if tr.model == "linear":
+            assert np.all(err <= 8 * eps * (np.abs(tr.u) + np.abs(ref))), err.max()
+        else:
+            assert err.max() <= 64 * eps * np.abs(tr.u).max(), err.max()
 
 
 def test_cyclic_and_random_mode_signals():
