@@ -16,7 +16,6 @@ from uuvsynth.io.config import load_topology
 from uuvsynth.io.scenario import ACTUATOR_PRESETS, ActuatorSettings, DisturbanceTerm
 from uuvsynth.sim.actuators import PRESETS, BlueROV2HeavyActuators, Remus100Actuators, resolve
 from uuvsynth.sim.models import VehicleParameters
-from uuvsynth.sim.simulation import disturbance_for
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
@@ -205,7 +204,7 @@ def test_applied_input_keeps_the_disturbance_estimate_honest(short):
     final = slice(-100, None)  # the last second
     tr_a = verify(top, gains, applied, record=True).trajectories[0]
     tr_c = verify(top, gains, commanded, record=True).trajectories[0]
-    truth = disturbance_for(base, top.n_followers).value(0.0, 0.0)
+    truth = np.tile(d_true, (top.n_followers, 1))  # the constant term, on every follower
     # applied: d (what the DESO must estimate) is the real disturbance, and d̂ has converged to it
     np.testing.assert_allclose(tr_a.d, np.broadcast_to(truth, tr_a.d.shape), atol=1e-9)
     assert np.abs(tr_a.x_hat[final, :, 0, 2] - truth[:, 0]).max() < 1e-2
