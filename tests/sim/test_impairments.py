@@ -6,8 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import yaml
 
-from uuvsynth.io.config import load_topology
+from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.io.scenario import ActuatorSettings, CommsSettings, LeaderSettings, SensingSettings, VerifySettings
 from uuvsynth.sim.actuators import resolve
 from uuvsynth.sim.closedloop import ClosedLoop, Leader, Run
@@ -134,12 +135,28 @@ def test_noise_and_loss_have_their_own_streams(fixed):
 
 
 def test_ideal_limits_recover_the_idealised_run_exactly():
-    top = load_topology(DATA / "short_fixed.yaml")
-    gains = design(top).synthesis.gains
-    ideal_values = replace(top.verify, sensing=SensingSettings(rate=None, noise=0.0, angle_noise=0.0, latency=0.0),
-                           comms=CommsSettings(rate=None, delay=0.0, loss=0.0), actuators=ActuatorSettings())
-    a, b = verify(top, gains, top.verify), verify(top, gains, ideal_values)
-    assert a.models == b.models and b.settings.idealised
+    """Every impairment written out at its ideal value — continuous, noiseless, instantaneous and
+    lossless, with extrapolation on (an instantaneous channel leaves nothing to predict), no actuator
+    limits — flies exactly the run of the same file without those sections; the impaired file, as
+    the check that the comparison tells runs apart, does not."""
+    doc = yaml.safe_load((DATA / "short_fixed.yaml").read_text())
+    plain = parse_topology(doc, "plain.yaml")
+    ideal = parse_topology({**doc, "verify": {
+        **doc["verify"],
+        "sensing": {"rate": None, "noise": 0.0, "angle_noise": 0.0, "latency": 0.0},
+        "comms": {"rate": None, "delay": 0.0, "loss": 0.0, "extrapolate": True},
+        "actuators": {},
+    }}, "ideal.yaml")
+    impaired = parse_topology({**doc, "verify": {
+        **doc["verify"], "sensing": {"rate": 20, "noise": 0.01, "latency": 0.05}, "comms": {"rate": 10, "delay": 0.1},
+    }}, "impaired.yaml")
+    assert ideal.verify != plain.verify  # two different files, not one run twice
+    gains = design(plain).synthesis.gains
+    a, b = verify(plain, gains, plain.verify), verify(ideal, gains, ideal.verify)
+    assert b.settings.idealised and a.models == b.models
+    short = {"model": "linear", "baseline": False, "duration": 2.0}
+    assert verify(impaired, gains, replace(impaired.verify, **short)).models != verify(
+        plain, gains, replace(plain.verify, **short)).models
 
 
 def test_unreached_limits_change_nothing_but_rounding():
@@ -157,13 +174,16 @@ def test_unreached_limits_change_nothing_but_rounding():
         assert rb.deso.saturation_fraction == 0.0
 
 
-def test_sampled_sensing_at_the_grid_rate_approaches_continuous_sensing():
+@pytest.mark.parametrize("channel", ["sensing", "comms"])
+def test_sampling_at_the_grid_rate_approaches_the_idealised_run(channel):
     """ZOH at every step is a delay of at most dt: the metrics move by O(dt), not more."""
     top = load_topology(DATA / "short_fixed.yaml")
     gains = design(top).synthesis.gains
     base = replace(top.verify, model="linear", baseline=False)
     a = verify(top, gains, base).models[0].deso
-    b = verify(top, gains, replace(base, sensing=SensingSettings(rate=1 / base.dt))).models[0].deso
+    at_grid = {"sensing": SensingSettings(rate=1 / base.dt)} if channel == "sensing" else {
+        "comms": CommsSettings(rate=1 / base.dt)}
+    b = verify(top, gains, replace(base, **at_grid)).models[0].deso
     assert b.e_p == pytest.approx(a.e_p, rel=0.05) and b.e_v == pytest.approx(a.e_v, rel=0.05)
 
 
