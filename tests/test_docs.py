@@ -11,6 +11,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from helpers import ROOT
 
 DOCS = ROOT / "docs"
@@ -42,6 +44,7 @@ def test_readme_first_block_is_the_two_setup_commands():
     assert "python3 -m venv" in block[1] and "pytest" in block[1]
 
 
+@pytest.mark.slow
 def test_performance_page_is_generated_from_the_results_file():
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--markdown",
                           str(ROOT / "benchmarks" / "results.json")], capture_output=True, text=True, check=True)

@@ -38,8 +38,9 @@ SOLVERS = [s for s in SOLVERS_SUPPORTED if s in cp.installed_solvers()]
 
 def _matrix():
     for path, form, strict, solver in itertools.product(SHIPPED, ("channel", "full"), (False, True), SOLVERS):
-        # SCS needs 1–20 s for a 15×15 LMI (Clarabel 0.5–1.5 s, the channel form 50 ms).
-        slow = form == "full" and path.name not in NOT_A_FIXED_TOPOLOGY
+        # SCS needs 1–20 s for a 15×15 LMI (Clarabel 0.5–1.5 s, the channel form 50 ms); the quick
+        # loop keeps the channel form with the default solver.
+        slow = form == "full" or solver == "SCS"
         marks = [pytest.mark.slow] if slow else []
         ident = f"{path.stem}-{form}-{'paper-strict' if strict else 'default'}-{solver}"
         yield pytest.param(path, form, strict, solver, marks=marks, id=ident)
@@ -173,6 +174,7 @@ def test_paper_switching_monodromy_matches_integration():
     assert mono.rate_obs == pytest.approx(np.log(mono.rho_obs) / 2.0)
 
 
+@pytest.mark.slow
 def test_counterexample_a74_is_rejected(counterexample):
     """Jointly connected, no mode connected on its own, and divergent at dwell 0.5 s (SPEC A7.4)."""
     a = analyze(counterexample)
@@ -186,6 +188,7 @@ def test_counterexample_a74_is_rejected(counterexample):
     assert all(c.passed for c in d.certificate.checks if "decay" in c.name)
 
 
+@pytest.mark.slow
 def test_dwell_map_finds_stable_and_unstable_dwell_times(counterexample):
     d = design(counterexample)
     grid = np.linspace(0.05, 4.0, 160)
@@ -205,6 +208,7 @@ def test_dwell_map_finds_stable_and_unstable_dwell_times(counterexample):
     assert design(top).certificate.certified
 
 
+@pytest.mark.slow
 def test_all_orders_bound_is_an_upper_bound_on_the_cyclic_rate():
     """JSR ≥ ρ(Φ_cyclic)^(1/M), so a valid upper bound must exceed it."""
     doc = load_topology(CONFIGS / "paper_switching.yaml")
@@ -222,6 +226,7 @@ def test_all_orders_bound_is_an_upper_bound_on_the_cyclic_rate():
     assert "all-orders bound obs" in names and "all-orders bound ctl" in names
 
 
+@pytest.mark.slow
 def test_example_counterexample_file_matches_the_fixture():
     top = load_topology(EXAMPLES / "a74_counterexample.yaml")
     assert not design(top).certificate.certified

@@ -69,6 +69,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=list(CASES))
 def test_rho_matches_brute_force_growth(realistic, case):
     top, graphs = realistic
@@ -94,6 +95,7 @@ def test_rho_matches_brute_force_growth(realistic, case):
     assert abs(np.log(rho)) > np.log(1.1)  # each case is decisively stable or unstable
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extrapolate", [False, True], ids=["as received", "timestamped"])
 def test_simulator_decays_at_rho_net(realistic, extrapolate):
     """verify's own simulator (linear model, noise, loss, disturbance and thrust limits off): the
@@ -119,6 +121,7 @@ def test_simulator_decays_at_rho_net(realistic, extrapolate):
     assert abs(np.log(growth / rho)) < np.log(1.1), (rho, growth)  # tolerance as in the brute-force test
 
 
+@pytest.mark.slow
 def test_realistic_network_radii(realistic):
     """The issue's independent computation: the shipped designs diverge on this network, slow gains do not."""
     top, graphs = realistic
@@ -191,7 +194,9 @@ def _network(top, kind, rate, lag):
     return replace(top.verify, comms=CommsSettings(rate=rate, delay=lag))
 
 
-@pytest.mark.parametrize("cell", sorted(DOCS_STABLE | DOCS_DIVERGES, key=str), ids=str)
+# The lag without a rate (a sample at every grid step in flight) is the one slow cell.
+@pytest.mark.parametrize("cell", [pytest.param(c, marks=pytest.mark.slow) if c[1] is None else c
+                                  for c in sorted(DOCS_STABLE | DOCS_DIVERGES, key=str)], ids=str)
 def test_docs_realism_tables(paper, cell):
     top, graphs, gains = paper
     cert = network_certificate(top, graphs, gains, _network(top, *cell))
@@ -199,6 +204,7 @@ def test_docs_realism_tables(paper, cell):
     assert cert.certified == (cell in DOCS_STABLE), cert.deso
 
 
+@pytest.mark.slow
 def test_hyper_period_over_the_limit_names_the_key_and_rates_that_fit(realistic):
     top, graphs = realistic
     gains = uuvsynth.design(top).synthesis.gains
@@ -244,6 +250,7 @@ def test_files_without_a_network_have_no_network_output(tmp_path, cli):
     assert "network" not in r.stdout and "ρ_net" not in cli("certify", PAPER).stdout
 
 
+@pytest.mark.slow
 def test_verify_header_certifies_the_network_flown(cli):
     r = cli("verify", PAPER, "--model", "linear", "--no-baseline", "--duration", "0.1")
     assert "ρ_net" not in r.stdout
@@ -255,6 +262,7 @@ def test_verify_header_certifies_the_network_flown(cli):
     assert any(x.startswith("  network (sensing 10 Hz): ρ_net = 0.33") for x in r.stdout.splitlines())
 
 
+@pytest.mark.slow
 def test_margins_are_the_last_point_of_a_certified_prefix(realistic):
     """Each margin: certified at its grid point, not at the next; "none"/"above" at the ends."""
     from uuvsynth.certificate.netcert import MARGIN_STEP, network_margins
@@ -279,6 +287,7 @@ def test_margins_are_the_last_point_of_a_certified_prefix(realistic):
     assert stable(sensing={"latency": 1.0}) and stable(sensing={"rate": 1.0})
 
 
+@pytest.mark.slow
 def test_analyze_network_prints_margins_and_needs_a_network(cli):
     r = cli("analyze", REALISTIC, "--network", "--json")
     assert r.exit_code == 0, r.output
@@ -293,6 +302,7 @@ def test_analyze_network_prints_margins_and_needs_a_network(cli):
     assert len(err.splitlines()) == 1 and str(PAPER) in err and ": verify.comms: " in err
 
 
+@pytest.mark.slow
 def test_predicted_noise_error_matches_simulated_runs(realistic):
     """The periodic Lyapunov prediction against the same statistic measured over seeded runs of verify's
     simulator (what `verify --runs` stacks): the worst vehicle's sqrt(mean ‖p_i − p_0 − r_i‖²) and
@@ -388,6 +398,7 @@ def brute_loss_growth(top, graphs, gains, settings, runs: int, periods: int, tai
     return float((m2[-1] / m2[-1 - tail]) ** (1.0 / tail))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("network", [
     (SensingSettings(rate=10.0, latency=0.1), CommsSettings(rate=5.0, delay=0.2, loss=0.8)),
     (SensingSettings(rate=3.0, latency=0.05), CommsSettings(rate=7.0, delay=0.13, loss=0.6)),
@@ -410,6 +421,7 @@ def test_mean_square_rho_matches_monte_carlo(realistic, network):
     assert network_certificate(top, graphs, gains, settings).mean_square_rho == rho_ms
 
 
+@pytest.mark.slow
 def test_mean_square_rho_tends_to_rho_net_squared_without_loss(realistic):
     from uuvsynth.certificate.netcert import mean_square_radius
 
@@ -420,6 +432,7 @@ def test_mean_square_rho_tends_to_rho_net_squared_without_loss(realistic):
     assert mean_square_radius(top, graphs, gains, settings, budget=60) == pytest.approx(rho2, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_large_lifted_states_end_in_a_stated_undecided(paper):
     """Arnoldi out of budget, on the dense and on the sparse (expm_multiply) path of a large fleet:
     "undecided" with the reason (never a hang), and the verdict is not certified."""
@@ -437,6 +450,7 @@ def test_large_lifted_states_end_in_a_stated_undecided(paper):
     assert cert.reason.startswith("network certificate undecided: ")
 
 
+@pytest.mark.slow
 def test_sparse_flows_agree_with_dense(realistic, monkeypatch):
     """Large fleets propagate with the action of the sparse exponential (expm_multiply): on a small one
     forced onto that path, the same ρ_net (both are accurate to ~1e-12 per step; products of ~40)."""

@@ -79,6 +79,7 @@ def small_fleets(draw):
     return parse_topology(doc, "random.yaml")
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.lists(small_fleets(), min_size=1, max_size=6))
 def test_batch_equals_one_topology_at_a_time(tops):
@@ -117,6 +118,7 @@ def abscissa_error(M: np.ndarray) -> float:
     return float(np.max(np.where(first < gap.min(axis=1) / 2, first, elsner)))
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-50, 50), min_size=3, max_size=3), st.lists(st.floats(-20, 20), min_size=2, max_size=2),
        st.floats(1e-4, 30))
@@ -146,6 +148,7 @@ def test_closed_form_decay_equals_the_eigenvalues_of_the_blocks(L, K, lam):
     assert abs(controller_decay(K, lam)[0] - ec) <= 2 * abscissa_error(Mc) + discriminant + floor
 
 
+@pytest.mark.slow
 def test_numpy_expm_equals_scipy():
     rng = np.random.default_rng(7)
     for scale in (0.01, 1.0, 30.0):
@@ -223,6 +226,7 @@ def test_bad_gains_file_is_one_line(tmp_path, paper_gains, cli):
     assert "controller.K_s: expected 2 numbers" in r.stderr
 
 
+@pytest.mark.slow
 def test_recertifying_imports_neither_cvxpy_nor_scipy(paper_gains):
     """The command-line path of `certify --gains` on small fleets is NumPy only (docs/performance.md target)."""
     code = ("import sys\nfrom uuvsynth.cli.commands import main\n"

@@ -38,6 +38,7 @@ def component_blocks(top):
         yield sp.csr_matrix(blocks(g, c.nodes[None])[0]), c.pinned
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("thin", [True, False], ids=["factorised", "lanczos"])
 @pytest.mark.parametrize("top", [generated(300, graph="ring", pins={"every": 30}),
                                  generated(240, graph="grid", rows=12, cols=20, pins=[1]),
@@ -87,6 +88,7 @@ def shift_invert_lowest(H) -> tuple[float, float]:
     return lam, 10 * H.shape[0] * np.finfo(float).eps * float(np.max(2 * H.diagonal())) / lam
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dim, degree, n", [(2, 4, 3000), (2, 8, 3000), (2, 16, 3000), (3, 4, 4000), (3, 8, 4000),
                                             (3, 16, 4000), (2, 5, 5000), (2, 5, 10000)])
 @pytest.mark.parametrize("thin", [True, False], ids=["factorised", "lanczos"])
@@ -105,6 +107,7 @@ def test_random_geometric_lambda_min_is_verified_within_the_gap(dim, degree, n, 
     assert true - low <= (spectra.VERIFY_GAP + accuracy) * true
 
 
+@pytest.mark.slow
 def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path, cli):
     """Issue 15's failure at 10⁴ followers: before the certificate, `design` exited 3 with "λ0 =
     -15.1256: the structure matrices have no positive eigenvalue". Now it certifies, with λ0 within
@@ -144,6 +147,7 @@ def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypat
     assert not (tmp_path / "g.yaml").exists()
 
 
+@pytest.mark.slow
 def test_certificates_fail_above_the_true_value(monkeypatch):
     """Both proofs refuse a shift above λ_min (λ_2): the M-matrix certificate finds no positive x
     with H x > σ x, and the inertia of L − σI shows two negative pivots."""
@@ -159,6 +163,7 @@ def test_certificates_fail_above_the_true_value(monkeypatch):
         spectra._laplacian_bound(Lap.tocsr(), mu / (1 - spectra.VERIFY_SHIFT), "test")
 
 
+@pytest.mark.slow
 def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
     """Sylvester's law through SuperLU: with diag_pivot_thresh=0 and a symmetric order, the row and
     column permutations agree and the negative pivots count the eigenvalues below σ — checked for
@@ -174,6 +179,7 @@ def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
         assert int(np.sum(lu.U.diagonal() < 0)) == k
 
 
+@pytest.mark.slow
 def test_analysis_above_the_limit_keeps_extremes_and_lambda0(monkeypatch):
     top = generated(400, **RGG)
     listed = analyze(top)
@@ -187,6 +193,7 @@ def test_analysis_above_the_limit_keeps_extremes_and_lambda0(monkeypatch):
     assert n.lambda_max == pytest.approx(m.lambda_max, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_interval_certificate_is_never_more_optimistic_than_the_listed_one(monkeypatch):
     """Tested over [λ_min, Gershgorin] instead of eigenvalue by eigenvalue: same verdict for a
     design, an achieved decay no better, and a failure found when gains are cut."""
@@ -203,7 +210,8 @@ def test_interval_certificate_is_never_more_optimistic_than_the_listed_one(monke
     assert not certify_analysis(analyze(top), weak).certified
 
 
-@pytest.mark.parametrize("path", [CONFIGS / "paper_switching.yaml", EXAMPLES / "a74_counterexample.yaml", None],
+@pytest.mark.parametrize("path", [CONFIGS / "paper_switching.yaml", EXAMPLES / "a74_counterexample.yaml",
+                                  pytest.param(None, marks=pytest.mark.slow)],
                          ids=["paper", "a74", "dropout-rgg"])
 def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
     top = load_topology(path) if path else generated(
@@ -220,6 +228,7 @@ def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
     assert modal.limit == 1.0 - periodic.ARNOLDI_MARGIN < dense.limit
 
 
+@pytest.mark.slow
 def test_modal_monodromy_catches_the_a74_divergence(monkeypatch):
     monkeypatch.setattr(periodic, "DENSE_MONODROMY", 1)
     top = load_topology(EXAMPLES / "a74_counterexample.yaml")

@@ -56,6 +56,7 @@ def widest_gap(indices, count: int) -> int:
     return int(np.diff(np.r_[0, np.sort(indices), count - 1]).max())
 
 
+@pytest.mark.slow
 def test_dwell_search_stops_at_its_budget_and_says_it_was_cut_short(counterexample, monkeypatch):
     d = design(counterexample)
     a, syn = d.analysis, d.synthesis
@@ -74,6 +75,7 @@ def test_dwell_search_stops_at_its_budget_and_says_it_was_cut_short(counterexamp
     assert "cut short by its 5 s budget after 6 of 200 dwell times" in text
 
 
+@pytest.mark.slow
 def test_dwell_search_within_budget_is_complete(counterexample):
     d = design(counterexample)
     text = dwell_hint(d.analysis, d.synthesis, budget=600.0)
@@ -93,6 +95,7 @@ def test_hint_summarises_many_unreached_components():
     assert few == "in A {2}, {4}"  # a handful are all named
 
 
+@pytest.mark.slow
 def test_verified_pair_above_one_on_a_normal_matrix():
     """ρ = 1.1 is found with its residual; ρ just below 1 (and just above, inside the margin) is not."""
     rng = np.random.default_rng(4)
@@ -132,6 +135,7 @@ def just_below_one(L_s, K_s) -> float:
     return lo
 
 
+@pytest.mark.slow
 def test_early_stop_decides_only_above_one(monkeypatch):
     """With ARPACK made to fail, the verified early stop is all that decides: it reports the
     diverging dwell above 1, and leaves ρ just below
@@ -150,6 +154,7 @@ def test_early_stop_decides_only_above_one(monkeypatch):
     assert not below.rho_obs < below.limit  # not certified
 
 
+@pytest.mark.slow
 def test_unresolved_arnoldi_is_not_certified(monkeypatch):
     """ARPACK that cannot converge (forced) and no verified pair above 1: ρ NaN, not certified."""
     arpack_never_converges(monkeypatch)

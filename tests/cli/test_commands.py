@@ -21,6 +21,7 @@ GAINS_KEYS = {"schema", "topology", "lambda0", "lambda0_mode", "modes", "design"
 
 
 
+@pytest.mark.slow
 def test_design_writes_the_gains_file(tmp_path, cli):
     out = tmp_path / "g.yaml"
     r = cli("design", SWITCHING, "-o", out)
@@ -60,6 +61,7 @@ def test_design_json_prints_the_same_document(tmp_path, cli):
     assert printed["certificate"]["monodromy"] is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", ["--no-paper-strict", "--paper-strict"])
 def test_design_full_formulation_certifies_the_paper(tmp_path, preset, cli):
     """Issue 15.4: this command exited 1 (observer LMI (80) residual 1.18e-07 against −5e-09)."""
@@ -76,6 +78,7 @@ def test_design_default_output_name(tmp_path, monkeypatch, cli):
     assert (tmp_path / "paper_fixed.gains.yaml").exists()
 
 
+@pytest.mark.slow
 def test_not_certified_is_written_with_reasons_and_exit_1(tmp_path, cli):
     out = tmp_path / "g.yaml"
     r = cli("design", COUNTER, "-o", out)
@@ -126,6 +129,7 @@ def test_unwritable_output_is_exit_2(cli):
     assert r.exit_code == 2 and "cannot write" in r.stderr
 
 
+@pytest.mark.slow
 def test_certify_exit_code_is_the_worst(tmp_path, cli):
     junit = tmp_path / "c.xml"
     r = cli("certify", SWITCHING, FIXED, COUNTER, CONFIGS / "example1.yaml", "--junit", junit)
@@ -140,6 +144,7 @@ def test_certify_exit_code_is_the_worst(tmp_path, cli):
     assert cli("certify", SWITCHING, FIXED).exit_code == 0
 
 
+@pytest.mark.slow
 def test_certify_json(cli):
     r = cli("certify", SWITCHING, COUNTER, "--json")
     doc = json.loads(r.stdout)
@@ -155,6 +160,7 @@ def test_analyze_prints_spectrum_then_fails_for_example1(cli):
     assert "followers 3, 4 are not reachable" in r.stderr
 
 
+@pytest.mark.slow
 def test_analyze_json_and_dwell_map(cli):
     r = cli("analyze", COUNTER, "--dwell-map", "--points", "50", "--json")
     assert r.exit_code == 0
@@ -178,6 +184,7 @@ def test_help_shows_an_example(command, cli):
     assert r.exit_code == 0 and "Examples:" in r.stdout and f"uuvsynth {command} configs/" in r.stdout
 
 
+@pytest.mark.slow
 def test_python_dash_m(tmp_path):
     import subprocess
     import sys

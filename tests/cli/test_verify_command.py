@@ -14,6 +14,7 @@ SHORT = str(DATA / "short_fixed.yaml")
 
 
 
+@pytest.mark.slow
 def test_verify_json_document(cli):
     r = cli("verify", SHORT, "--json")
     assert r.exit_code == 0, r.stdout + r.stderr
@@ -32,12 +33,14 @@ def test_verify_json_document(cli):
     assert doc["gains"] == {"source": "designed from the topology", "certified": True}
 
 
+@pytest.mark.slow
 def test_verify_text_and_no_baseline(cli):
     r = cli("verify", SHORT, "--model", "linear", "--no-baseline")
     assert r.exit_code == 0
     assert r.stdout.strip().endswith("PASSED") and "baseline" not in r.stdout.split("evidence")[1]
 
 
+@pytest.mark.slow
 def test_verify_with_a_gains_file_and_a_foreign_one(tmp_path, cli):
     gains = tmp_path / "g.yaml"
     assert cli("design", SHORT, "-o", gains).exit_code == 0
@@ -52,12 +55,14 @@ def test_verify_with_a_gains_file_and_a_foreign_one(tmp_path, cli):
     assert r.exit_code == 2 and "file not found" in r.stderr
 
 
+@pytest.mark.slow
 def test_failed_check_is_exit_1(cli):
     r = cli("verify", SHORT, "--model", "nonlinear", "--uncertainty", "10", "--no-baseline")
     assert r.exit_code == 1
     assert "failed: nonlinear: DESO e_p" in r.stdout and r.stdout.strip().endswith("FAILED")
 
 
+@pytest.mark.slow
 def test_pitch_singularity_is_exit_4_and_writes_nothing(tmp_path, cli):
     out = tmp_path / "run.npz"
     r = cli("verify", DATA / "pitch_singularity.yaml", "--save", out)
@@ -85,6 +90,7 @@ def test_save_writes_every_trajectory(tmp_path, cli):
         assert "linear_baseline_x_hat" not in z.files
 
 
+@pytest.mark.slow
 def test_plots_are_written(tmp_path, cli):
     pytest.importorskip("matplotlib", reason="the plot extra is not installed")
     out = tmp_path / "plots"
@@ -104,6 +110,7 @@ def test_plots_without_matplotlib_is_a_clear_error(tmp_path, monkeypatch, cli):
     assert r.stderr.strip() == "uuvsynth: error: --plots needs matplotlib: pip install 'uuvsynth[plot]'"
 
 
+@pytest.mark.slow
 def test_impairment_flags_override_the_file_and_are_reported(cli):
     r = cli("verify", SHORT, "--model", "linear", "--no-baseline", "--duration", "2", "--sensing-rate", "10",
             "--noise", "0.02", "--delay", "0.1", "--json")

@@ -66,6 +66,7 @@ def graphs(draw, max_n=9, reachable=False):
     return mode, n
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(graphs(reachable=True))
 def test_reachable_graph_has_positive_definite_H(case):
@@ -76,6 +77,7 @@ def test_reachable_graph_has_positive_definite_H(case):
     assert mode_graph(mode, n).unreachable.size == 0
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(graphs())
 def test_one_zero_eigenvalue_per_unpinned_component(case):
@@ -97,6 +99,7 @@ def test_one_zero_eigenvalue_per_unpinned_component(case):
             np.testing.assert_allclose(g.H @ ones, 0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None)
 @given(graphs(), st.randoms(use_true_random=False))
 def test_relabelling_permutes_H_and_keeps_spectrum(case, rnd):

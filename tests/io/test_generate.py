@@ -45,6 +45,7 @@ def test_grid_has_four_neighbours_inside_and_two_at_corners():
     assert len(edge_set(top)) == 3 * 3 + 2 * 4  # rows × (cols−1) + (rows−1) × cols
 
 
+@pytest.mark.slow
 def test_erdos_renyi_pair_index_covers_the_upper_triangle_exactly():
     # probability 1 draws every pair index once: the index → (i, j) map must be a bijection onto i < j
     for n in range(2, 40):
@@ -132,6 +133,7 @@ def test_edges_file_conflicting_weights_named(tmp_path):
         parse_topology({"followers": 2, "edges_file": "links.csv", "leader": [1]}, str(tmp_path / "t.yaml"))
 
 
+@pytest.mark.slow
 def test_gains_file_record_rebuilds_the_graph(tmp_path):
     from uuvsynth.report.certification import gains_document
     from uuvsynth.study.design import design
@@ -149,6 +151,7 @@ def test_gains_file_record_rebuilds_the_graph(tmp_path):
     assert rebuilt.modes[0].pins == top.modes[0].pins
 
 
+@pytest.mark.slow
 def test_scale_examples_parse_and_reach_every_follower():
     for path in sorted((EXAMPLES / "scale").glob("*.yaml")):
         assert union_graph(topology_graphs(load_topology(path))).unreachable.size == 0, path

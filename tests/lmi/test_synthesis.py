@@ -138,6 +138,7 @@ def test_spec_reference_table(strict, L_ref, K_ref):
     assert rel(L_x, L_ref) < 5e-5 and rel(K_x, K_ref) < 5e-5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lam,alpha,gamma", [(LAMBDA_BAR, 2.0, 1.0), (1.0, 0.0, 1.0), (0.3, 1.0, 5.0)])
 def test_channel_and_full_formulations_agree(lam, alpha, gamma):
     base = {"observer_decay": alpha, "controller_decay": alpha / 4, "gamma": gamma}
@@ -253,7 +254,9 @@ WIDE = list(itertools.product([1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 0.1, 1.0, 10.0, 1e2
                               [0.0, 0.5, 2.0, 4.0], [0.1, 1.0, 10.0]))
 
 
-@pytest.mark.parametrize("lam,alpha,gamma", WIDE)
+# The two ends of the six decades (the worst conditioned) in the quick loop, the decades between: slow.
+@pytest.mark.parametrize("lam,alpha,gamma", [p if p[0] in (1e-6, 1e2) else pytest.param(*p, marks=pytest.mark.slow)
+                                             for p in WIDE])
 def test_lmi_equals_are_over_six_decades_of_lambda0(lam, alpha, gamma):
     """The reference is exact at every λ₀ (exact_gains); scipy's Schur method is not a reference here:
     at λ₀ = 1e-6, α = 4 its own ARE residual is 3e3 against terms of 7e10, and varies with the BLAS."""
@@ -276,6 +279,7 @@ def test_a_ring_of_100_pinned_once_designs_and_certifies():
     assert d.synthesis.observer.status == "optimal"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", ["channel", "full"])
 @pytest.mark.parametrize("strict", [False, True], ids=["default", "paper-strict"])
 def test_the_solver_sees_the_lmi_the_certificate_rebuilds(formulation, strict):

@@ -104,6 +104,7 @@ def test_bluerov2_authority_follows_from_the_thrust_curve_by_hand():
     assert corner_scale(B, [0, 0, -1, 0, 0]) == pytest.approx(4 * F_REV, rel=1e-7)
 
 
+@pytest.mark.slow
 def test_bluerov2_limits_are_the_largest_reachable_box():
     """Every corner of the preset's box is reachable (K = 0) and at least one is only just: the box
     is inside the attainable set and cannot grow. Independent LPs, one per corner."""
@@ -115,6 +116,7 @@ def test_bluerov2_limits_are_the_largest_reachable_box():
     assert box[0] < 0.5 * a.authority()[0]  # surge, sway and yaw share the four horizontal thrusters
 
 
+@pytest.mark.slow
 def test_bluerov2_lag_has_the_mean_delay_of_the_thruster_response():
     """T = ∫ (1 − y_step) dt of K(s) = (6136 s + 108700)/(s³ + 89 s² + 9258 s + 108700), unit gain."""
     a = BlueROV2HeavyActuators()
@@ -134,6 +136,7 @@ def test_every_preset_resolves_and_bounds_the_linear_model():
     assert "BlueROV2 Heavy" in act.source
 
 
+@pytest.mark.slow
 def test_verify_flies_the_bluerov2_preset_from_the_command_line(cli):
     r = cli("verify", DATA / "short_fixed.yaml", "--model", "nonlinear", "--no-baseline",
             "--duration", "1", "--actuators", "bluerov2-heavy", "--json")
@@ -161,6 +164,7 @@ def short():
 LIMITS = (40.0, 30.0, 30.0, 3.0, 2.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lag", [None, (0.5, 0.1, 0.1, 0.1, 0.1)])
 def test_applied_force_never_exceeds_its_limit(short, lag):
     top, gains = short
@@ -178,6 +182,7 @@ def test_applied_force_never_exceeds_its_limit(short, lag):
         assert np.all(tr.tau_applied[0] == 0)  # the lag starts from idle actuators
 
 
+@pytest.mark.slow
 def test_first_order_lag_follows_its_input(short):
     """τ̇_applied = (clip(τ) − τ_applied)/T: check the derivative at the records by finite differences."""
     top, gains = short
@@ -191,6 +196,7 @@ def test_first_order_lag_follows_its_input(short):
     np.testing.assert_allclose(rate, expected, atol=2e-2 * scale)
 
 
+@pytest.mark.slow
 def test_applied_input_keeps_the_disturbance_estimate_honest(short):
     """Saturated for good by a disturbance beyond the actuators' reach: the DESO that integrates
     the applied input still estimates the true disturbance; the one fed the commanded input

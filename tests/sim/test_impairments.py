@@ -40,6 +40,7 @@ def state(rng, rows=4):
     return rng.normal(size=(rows, 5, 5))
 
 
+@pytest.mark.slow
 def test_sensing_noise_has_the_requested_standard_deviation(fixed):
     """y_i − (true sum) = Σ_links W_il n_l with n ~ N(0, σ²): standardised, it is N(0, 1).
 
@@ -96,6 +97,7 @@ def test_a_pure_delay_shows_an_input_change_exactly_that_much_later(fixed, what)
     assert first == k0 + round(lag / DT)
 
 
+@pytest.mark.slow
 def test_measured_packet_loss_matches_the_probability(fixed):
     """Each packet on each link is lost independently: the count is binomial(n, p); 4σ tolerance."""
     p = 0.3
@@ -134,6 +136,7 @@ def test_noise_and_loss_have_their_own_streams(fixed):
     np.testing.assert_array_equal(*rng_states)
 
 
+@pytest.mark.slow
 def test_ideal_limits_recover_the_idealised_run_exactly():
     """Every impairment written out at its ideal value — continuous, noiseless, instantaneous and
     lossless, with extrapolation on (an instantaneous channel leaves nothing to predict), no actuator
@@ -159,6 +162,7 @@ def test_ideal_limits_recover_the_idealised_run_exactly():
         plain, gains, replace(plain.verify, **short)).models
 
 
+@pytest.mark.slow
 def test_unreached_limits_change_nothing_but_rounding():
     """Limits no demand reaches: τ is clipped to itself and the DESO integrates the applied input,
     recovered by inverting the linearisation (48) on the nominal model — equal up to rounding."""
@@ -174,6 +178,7 @@ def test_unreached_limits_change_nothing_but_rounding():
         assert rb.deso.saturation_fraction == 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", ["sensing", "comms"])
 def test_sampling_at_the_grid_rate_approaches_the_idealised_run(channel):
     """ZOH at every step is a delay of at most dt: the metrics move by O(dt), not more."""
@@ -187,6 +192,7 @@ def test_sampling_at_the_grid_rate_approaches_the_idealised_run(channel):
     assert b.e_p == pytest.approx(a.e_p, rel=0.05) and b.e_v == pytest.approx(a.e_v, rel=0.05)
 
 
+@pytest.mark.slow
 def test_runs_are_reproducible_and_noise_does_not_change_the_start():
     top = load_topology(DATA / "short_fixed.yaml")
     gains = design(top).synthesis.gains
@@ -200,6 +206,7 @@ def test_runs_are_reproducible_and_noise_does_not_change_the_start():
     assert not np.array_equal(other.trajectories[0].p[0], v1.trajectories[0].p[0])
 
 
+@pytest.mark.slow
 def test_held_packets_match_an_independent_sampled_data_simulation():
     """Two followers on a line, the leader pinning the first; estimates broadcast at 10 Hz and held.
 

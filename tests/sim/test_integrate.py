@@ -56,6 +56,7 @@ def _assert_close_to_rk4(exact, fine, coarse):
             assert np.abs(x - y).max() <= 1e-8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("network", ["sampled+delayed", "sampled+delayed+extrapolate", "comms only", "sensing only"])
 def test_exact_agrees_with_rk4_on_an_impaired_network(realistic, network):
     comms = realistic[3].comms
@@ -68,6 +69,7 @@ def test_exact_agrees_with_rk4_on_an_impaired_network(realistic, network):
     _assert_close_to_rk4(exact, fine, coarse)
 
 
+@pytest.mark.slow
 def test_fallback_to_rk4_while_the_input_limit_binds(realistic, monkeypatch):
     """A start 3 m off its slot drives |u| past 4 m/s² (on and off, the held inputs jump); exact steps
     alone would ignore the clip. Where it binds the fallback takes today's RK4 steps, elsewhere exact
@@ -91,6 +93,7 @@ def test_fallback_to_rk4_while_the_input_limit_binds(realistic, monkeypatch):
         assert np.abs(u.p - f.p).max() > 100 * err
 
 
+@pytest.mark.slow
 def test_batched_seeds_equal_one_by_one(realistic):
     from uuvsynth.study.montecarlo import monte_carlo
 

@@ -97,6 +97,7 @@ def test_damping_and_restoring_signs():
     assert g[0] < 0 < g[2] and g[1] == 0  # the moment opposes the pitch (CB above CG)
 
 
+@pytest.mark.slow
 def test_open_loop_plant_dissipates_energy():
     """τ = 0: dE/dt = −νᵀD(ν)ν ≤ 0, integrated independently with scipy's solve_ivp."""
     p = VehicleParameters()

@@ -40,6 +40,7 @@ def cascade_prediction(H, L_s, K_s, e0, eps0, t):
     return z[: 3 * n].reshape(n, 3), z[3 * n:].reshape(n, 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 def test_simulation_follows_the_error_dynamics_59_61(model):
     top = load_topology(CONFIGS / "line6_formation.yaml")  # fixed, with formation offsets
@@ -61,6 +62,7 @@ def test_simulation_follows_the_error_dynamics_59_61(model):
             np.testing.assert_allclose(tr.v[k, :, c] - tr.v0[k, c], eps[:, 1], atol=1e-7 * scale)
 
 
+@pytest.mark.slow
 def test_linear_and_nonlinear_agree_with_a_matched_plant():
     """With a matched plant the linearised vehicle is (49) exactly. RK4 integrates (p, v) in one and
     (η, ν) in the other, so they agree to its truncation error, O(dt⁴): tolerance 1e-6."""
@@ -78,6 +80,7 @@ def test_linear_and_nonlinear_agree_with_a_matched_plant():
         assert getattr(m_non, key) == pytest.approx(getattr(m_lin, key), rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_batched_runs_equal_separate_runs():
     top = load_topology(CONFIGS / "relay_switching.yaml")
     d = design(top)
@@ -93,6 +96,7 @@ def test_batched_runs_equal_separate_runs():
             assert np.abs(x - y).max() <= 10 * steps * np.finfo(float).eps * np.abs(y).max()
 
 
+@pytest.mark.slow
 def test_baseline_has_no_observer_and_keeps_an_offset():
     """(101) under a constant disturbance: steady state K_p H ε_p = −d, so ε_p = −H⁻¹ d / k_1."""
     top = load_topology(CONFIGS / "paper_fixed.yaml")
@@ -132,7 +136,7 @@ CUSTOM = {
 }
 
 
-@pytest.mark.parametrize("case", ["paper", "custom"])
+@pytest.mark.parametrize("case", [pytest.param("paper", marks=pytest.mark.slow), "custom"])  # paper: 16 s of flight
 def test_the_plant_feels_the_declared_disturbance(case):
     """The disturbance the simulated plant feels, ``d = η̈ − u`` as recorded (SPEC B4), is the declared
     profile at every record instant (steps on from their time, the last instant included) — the
@@ -191,6 +195,7 @@ def test_initial_state_is_the_default_scenario():
     np.testing.assert_array_equal(init.p, InitialState.default(50, seed=3).p)
 
 
+@pytest.mark.slow
 def test_a_thousand_vehicles_use_sparse_H():
     n = 1000
     doc = {"followers": n, "edges": [[i, i % n + 1] for i in range(1, n + 1)], "leader": list(range(1, n + 1, 10))}
@@ -203,6 +208,7 @@ def test_a_thousand_vehicles_use_sparse_H():
     assert lin.p.shape == (6, n, 5) and np.all(np.isfinite(non.p))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["linear", "nonlinear"])
 def test_auto_step_agrees_with_fine_rk4(model):
     """The default step (from the closed-loop spectrum) against RK4 at dt = 2e-4 over the paper's

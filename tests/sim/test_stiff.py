@@ -126,6 +126,7 @@ def test_stiff_ring_verifies_and_matches_an_exact_reference(ring):
     assert np.isfinite(m.deso.e_p) and m.deso.e_d < 0.1  # the DESO tracks (98) on this loop too
 
 
+@pytest.mark.slow
 def test_stiff_ring_nonlinear_does_not_falsely_diverge(ring):
     """The 5-DOF vehicle has no exact propagation: RK4 sub-steps the grid to |h μ| ≤ 2. With a
     matched plant the linearised vehicle is (49) exactly, so it must agree with the exact linear run."""
@@ -153,6 +154,7 @@ def test_stiff_explicit_beyond_budget_or_unstable_is_exit_2(ring):
     assert e.value.exit_code == 2
 
 
+@pytest.mark.slow
 def test_exact_propagation_agrees_with_rk4_through_switches_steps_sines_and_offsets():
     """Every input the exact stepper carries, on the paper's switching set: formation offsets, a
     disturbance step, two sines of different frequency and phase, follower-restricted terms. At

@@ -33,6 +33,7 @@ def test_exit_code_follows_min_pass_rate():
     assert MonteCarlo(runs, 1.0, "").worst.seed in (0, 4)  # a failed run, not a passing one
 
 
+@pytest.mark.slow
 def test_cli_runs_exit_code_and_json(tmp_path, cli):
     path = tmp_path / "t.yaml"
     path.write_text(yaml.safe_dump(quick(thresholds={"e_p": 1e-9})))  # every run fails
@@ -47,6 +48,7 @@ def test_cli_runs_exit_code_and_json(tmp_path, cli):
     assert bad.exit_code == 2 and "--runs" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_realisation_k_is_seed_s_plus_k_and_replays_exactly():
     top = parse_topology(quick(seed=7, sensing={"rate": 20, "noise": 0.02}), "q.yaml")
     gains = design(top).synthesis.gains
@@ -57,6 +59,7 @@ def test_realisation_k_is_seed_s_plus_k_and_replays_exactly():
     assert len({o.e_p for o in mc.outcomes}) == 3  # different noise, different errors
 
 
+@pytest.mark.slow
 def test_uncertainty_range_is_drawn_per_run_on_its_own_stream():
     s = parse_topology(quick(uncertainty=[0.5, 1.5]), "q.yaml").verify
     draws = [s.realisation(k).uncertainty for k in range(200)]
@@ -72,6 +75,7 @@ def test_uncertainty_range_is_drawn_per_run_on_its_own_stream():
     assert parse_topology(quick(uncertainty=1.0), "q.yaml").verify.realisation(3).uncertainty == 1.0
 
 
+@pytest.mark.slow
 def test_random_order_runs_see_different_orders():
     top = load_topology(CONFIGS / "relay_switching.yaml")
     random = replace(top, schedule=replace(top.schedule, order="random"))
@@ -82,6 +86,7 @@ def test_random_order_runs_see_different_orders():
     assert "statistical evidence over 2 realisations" in mc.evidence
 
 
+@pytest.mark.slow
 def test_runs_that_break_down_fail_without_ending_the_study(tmp_path):
     """Gains with the wrong sign diverge (non-finite state): each such run is a failed realisation,
     the study still reports and exits 1 (not 4, the code of a single broken-down verify)."""
@@ -97,6 +102,7 @@ def test_runs_that_break_down_fail_without_ending_the_study(tmp_path):
     assert monte_carlo_verification_document(mc, "test", False)["monte_carlo"]["passed"] == 0
 
 
+@pytest.mark.slow
 def test_the_table_is_the_worst_run_kept_not_replayed():
     top = parse_topology(quick(sensing={"rate": 20, "noise": 0.05}, thresholds={"e_p": 1e-9}), "q.yaml")
     gains = design(top).synthesis.gains

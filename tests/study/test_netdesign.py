@@ -54,6 +54,7 @@ def _lifted(H: np.ndarray, g: Gains) -> tuple[np.ndarray, np.ndarray]:
             np.kron(np.eye(n), A_0s) + np.kron(H, np.outer(B_0s[:, 0], g.K_s)))
 
 
+@pytest.mark.slow
 def test_chosen_gains_are_certified_for_the_network_by_an_independent_computation(small):
     top, graphs, d = small
     assert d.chosen is not None and d.certificate.certified
@@ -75,6 +76,7 @@ def test_chosen_gains_are_certified_for_the_network_by_an_independent_computatio
     assert np.abs(np.linalg.eigvals(Phi_o)).max() < 1 and np.abs(np.linalg.eigvals(Phi_c)).max() < 1
 
 
+@pytest.mark.slow
 def test_chosen_point_is_at_least_as_good_as_every_grid_neighbour(small):
     _, _, d = small
     c = d.chosen
@@ -118,6 +120,7 @@ def test_peak_input_bound_holds_in_simulation(small):
     assert np.all(peak <= d.chosen.peak), (peak, d.chosen.peak)
 
 
+@pytest.mark.slow
 def test_cli_writes_the_search_and_certify_accepts_the_file(tmp_path, small, cli):
     out = tmp_path / "g.json"
     r = cli("design", SMALL, "-o", out, "--budget", "30")
@@ -146,6 +149,7 @@ def test_negative_budget_option_exit_2(tmp_path, cli):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path, cli):
     # Broadcasts at 0.5 Hz arriving 1.5 s late: no gain of the search keeps the loop stable.
     doc = uuvsynth.load_topology(SMALL)

@@ -53,6 +53,7 @@ def test_point_failing_design_is_a_row_with_its_reason(tmp_path):
     assert rows[1]["certified"] is False and rows[1]["reason"] and rows[1]["pass_rate"] is None
 
 
+@pytest.mark.slow
 def test_random_sample_is_seeded_and_within_bounds(tmp_path):
     body = ("random: {count: 50, seed: 4, axes: {design.observer_decay: {log: [0.1, 10]}, "
             "verify.sensing.noise: [0, 0.1]}}\nset: {verify.sensing.rate: 10}\n")
@@ -62,6 +63,7 @@ def test_random_sample_is_seeded_and_within_bounds(tmp_path):
     assert od.min() >= 0.1 and od.max() <= 10 and (np.log10(od) < 0).sum() > 10  # log-uniform: both decades
 
 
+@pytest.mark.slow
 def test_resume_computes_only_missing_points(tmp_path):
     s = load_sweep(write_sweep(tmp_path, GRID))
     out = tmp_path / "out"
@@ -74,6 +76,7 @@ def test_resume_computes_only_missing_points(tmp_path):
     assert results_csv(again) == results_csv(first)
 
 
+@pytest.mark.slow
 def test_one_and_two_workers_give_identical_csv(tmp_path):
     pytest.importorskip("distributed", reason="the sweep extra (dask[distributed]) is not installed")
     s = load_sweep(write_sweep(tmp_path, GRID))
@@ -82,6 +85,7 @@ def test_one_and_two_workers_give_identical_csv(tmp_path):
     assert two.computed == 4 and results_csv(one) == results_csv(two)
 
 
+@pytest.mark.slow
 def test_sweep_cli_writes_results(tmp_path, cli):
     path = write_sweep(tmp_path, GRID)
     result = cli("sweep", path, "-o", tmp_path / "out", "--workers", "1")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import yaml
 
 from uuvsynth.study.sweep import evaluate
@@ -9,6 +10,7 @@ from uuvsynth.study.sweep import evaluate
 from helpers import quick
 
 
+@pytest.mark.slow
 def test_tune_is_certified_and_no_worse_than_the_default(tmp_path, cli):
     top = tmp_path / "top.yaml"
     top.write_text(yaml.safe_dump(quick(sensing={"rate": 20, "noise": 0.02})))

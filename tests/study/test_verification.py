@@ -24,6 +24,7 @@ def paper_run():
     return top, verify(top, d.synthesis.gains)
 
 
+@pytest.mark.slow
 def test_paper_switching_passes_in_both_models(paper_run):
     top, v = paper_run
     assert v.passed, v.failures
@@ -40,6 +41,7 @@ IDEALISED = [p for p in sorted(CONFIGS.glob("*.yaml"))
              if p.name not in ("example1.yaml", "paper_switching_realistic.yaml")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", IDEALISED, ids=lambda p: p.name)
 def test_every_idealised_shipped_config_passes_its_own_verify(path):
     """Linear model (equal to the matched 5-DOF vehicle, see test_simulate), default 30 s scenario."""
@@ -48,6 +50,7 @@ def test_every_idealised_shipped_config_passes_its_own_verify(path):
     assert v.passed, v.failures
 
 
+@pytest.mark.slow
 def test_realistic_config_fails_and_the_comparison_law_holds():
     """docs/verification.md, "Verifying for real vehicles": with held, late, lossy estimates the DESO drifts by
     metres while the law (101), which exchanges no estimates, holds its position."""
@@ -59,6 +62,7 @@ def test_realistic_config_fails_and_the_comparison_law_holds():
     assert any(f.startswith("linear: DESO e_p") for f in v.failures)
 
 
+@pytest.mark.slow
 def test_paper_estimate_follows_the_step_at_15s(paper_run):
     _, v = paper_run
     tr = next(t for t in v.trajectories if t.model == "nonlinear" and t.law == "deso")
@@ -70,6 +74,7 @@ def test_paper_estimate_follows_the_step_at_15s(paper_run):
     assert e_d[late].mean() < 0.1 * e_d[just_after].max()  # ... and estimated away
 
 
+@pytest.mark.slow
 def test_rejected_schedule_fails_verify_because_errors_grow(counterexample):
     """ρ(Φ_obs) > 1: the estimation error grows at the monodromy's rate ln ρ / period.
 
@@ -94,6 +99,7 @@ def test_rejected_schedule_fails_verify_because_errors_grow(counterexample):
     assert e_p[-1] > 10 * e_p[len(tr.t) // 3]
 
 
+@pytest.mark.slow
 def test_certified_dwell_of_the_same_set_converges():
     doc = {**TWO_MODE_COUNTEREXAMPLE, "schedule": {**TWO_MODE_COUNTEREXAMPLE["schedule"], "dwell": 0.65}}
     top = parse_topology(doc, "t.yaml")
@@ -106,6 +112,7 @@ def test_certified_dwell_of_the_same_set_converges():
     assert e[-len(e) // 4:].max() < e[: len(e) // 4].max()
 
 
+@pytest.mark.slow
 def test_large_mismatch_is_a_failed_check_not_a_crash():
     top = load_topology(DATA / "short_fixed.yaml")
     gains = design(top).synthesis.gains
@@ -116,6 +123,7 @@ def test_large_mismatch_is_a_failed_check_not_a_crash():
     assert any(f.startswith("nonlinear: DESO e_p") for f in v.failures)
 
 
+@pytest.mark.slow
 def test_pitch_singularity_is_a_simulation_error():
     top = load_topology(DATA / "pitch_singularity.yaml")
     with pytest.raises(SimulationError, match=r"follower F\d: pitch reached 8\d\.\d° .*singular"):
@@ -129,6 +137,7 @@ def test_random_order_is_labelled_statistical():
     assert "statistical evidence" in v.evidence
 
 
+@pytest.mark.slow
 def test_thresholds_from_the_file_are_used():
     top = load_topology(DATA / "short_fixed.yaml")
     strict = replace(top.verify, model="linear", thresholds=Thresholds(e_p=1e-9))
@@ -136,6 +145,7 @@ def test_thresholds_from_the_file_are_used():
     assert not v.passed and v.failures == (f"linear: DESO e_p = {v.models[0].deso.e_p:.4g} m exceeds 1e-09 m",)
 
 
+@pytest.mark.slow
 def test_overcompensated_drag_diverges_and_says_so(recwarn):
     """True C, D, g at half the nominal: the linearisation adds negative quadratic damping and the
     state escapes in finite time. That is a simulation failure (non-finite state), not a pitch one."""

@@ -100,6 +100,7 @@ def random_geometric(n: int, radius: float, seed: int, pin_every: int = 10):
     return parse_topology(doc, "rgg.yaml")
 
 
+@pytest.mark.slow
 def test_the_fast_route_of_a_large_fleet_equals_exact_recertification():
     top = random_geometric(90, 0.32, seed=4)
     assert top.n_followers > EXACT_LIMIT and top.schedule is None
@@ -124,6 +125,7 @@ def graphs_with_pins(draw):
     return parse_topology(doc, "g.yaml")
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(graphs_with_pins())
 def test_tarjan_cuts_equal_relabelling_every_failed_graph(top):
@@ -249,6 +251,7 @@ def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkey
     assert "`uuvsynth analyze longline.yaml --suggest 3`" in msg
 
 
+@pytest.mark.slow
 def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_stable(tmp_path, cli):
     r = cli("design", "examples/a74_counterexample.yaml", "-o", tmp_path / "g.yaml")
     hint = next(x for x in r.stdout.splitlines() if x.startswith("  hint:"))
@@ -262,6 +265,7 @@ def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_st
 RING6 = EXAMPLES / "ring6_two_pinned.yaml"
 
 
+@pytest.mark.slow
 def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_not(cli):
     """Both readings on one ring: gains designed for the intact ring (min-gain, tight at its λ0) break
     on every loss that lowers λ0; a design per degraded topology certifies every one."""
@@ -274,6 +278,7 @@ def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_n
         "N-1 securable by redesign: 14/14 single failures have a certified design")
 
 
+@pytest.mark.slow
 def test_redesigned_gains_are_certified_by_the_certificate_from_the_numbers():
     """Two methods agree on every failure: the redesign (spectra per component, `certify_analysis`)
     and `certify_gains` (stacked dense eigvalsh) on the degraded topology with the redesigned gains.
@@ -306,6 +311,7 @@ def test_redesigned_gains_are_certified_by_the_certificate_from_the_numbers():
     assert all(design(without(top, r.failures)).certificate.certified for r in w.singles)
 
 
+@pytest.mark.slow
 def test_redesign_names_the_failures_no_gains_can_help():
     """One pin: losing it, or its vehicle, leaves followers unreached — a property of the topology."""
     top = ring(6, [1])
@@ -381,6 +387,7 @@ def test_redesign_with_gains_is_a_usage_error(tmp_path, cli):
     assert r.stderr.startswith("uuvsynth: error: --redesign designs new gains") and r.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_redesign_json_and_pairs(cli):
     r = cli("whatif", RING6, "--redesign", "--pairs", "--json")
     doc = json.loads(r.stdout)
@@ -400,6 +407,7 @@ def test_redesign_json_and_pairs(cli):
     assert plain["reading"] == "gains" and "verdict" not in plain["singles"][0]
 
 
+@pytest.mark.slow
 def test_a_design_for_a_smaller_lambda0_secures_what_the_own_design_does_not():
     """The paper's set without F1: the design at its own λ0 (smaller gains) fails the monodromy —
     `design` says so — but a design of the run for a smaller λ0 meets its LMIs too and certifies,
