@@ -12,6 +12,9 @@ import numpy as np
 import scipy.linalg as sla
 import yaml
 
+from uuvsynth.graph.topology import mode_graph
+from uuvsynth.io.config import parse_topology
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 EXAMPLES = ROOT / "examples"
@@ -35,6 +38,24 @@ def quick(path=CONFIGS / "paper_fixed.yaml", **verify) -> dict:
     doc = yaml.safe_load(Path(path).read_text())
     doc["verify"] = {**doc.get("verify", {}), **QUICK, **verify}
     return doc
+
+
+def line(n: int):
+    """A line of n followers, the leader pinning the first."""
+    return parse_topology({"followers": n, "edges": [[i, i + 1] for i in range(1, n)], "leader": [1]}, "line.yaml")
+
+
+def ring(n: int, pins):
+    """A ring of n followers, the leader pinning ``pins``."""
+    return parse_topology({"followers": n, "edges": [[i, i % n + 1] for i in range(1, n + 1)], "leader": list(pins)},
+                          "ring.yaml")
+
+
+def smallest_positive(top) -> float:
+    """λ0 of the first mode of ``top``, independently: dense eigvalsh, zeros counted from the components."""
+    g = mode_graph(top.modes[0], top.n_followers)
+    lam = np.linalg.eigvalsh(g.dense_H())
+    return float(lam[sum(not c.pinned for c in g.components)])
 
 
 def with_dwell(doc: dict, dwell) -> dict:
