@@ -163,17 +163,3 @@ def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path, 
     assert r.exit_code == 1, r.output
     assert len(r.stderr.strip().splitlines()) == 1 and "ρ_net" in r.stderr
     assert not out.exists()
-
-
-@pytest.mark.slow
-def test_tune_starts_from_the_network_design_and_filters_by_the_network_certificate(tmp_path, cli):
-    out = tmp_path / "t.json"
-    r = cli("tune", SMALL, "--runs", "1", "--budget", "2", "--workers", "1", "-o", out)
-    assert r.exit_code == 0, r.output
-    doc = json.loads(out.read_text())
-    first, lmi = doc["search"]["candidates"]
-    assert first["for_network"] and first["certified"]
-    # The file's LMI design diverges on this network: the network certificate rejects it, whatever
-    # its idealised certificate says.
-    assert not lmi["certified"] and "network certificate" in lmi["reason"]
-    assert doc["design"]["for_network"] and doc["search"]["best"]["for_network"]

@@ -1,13 +1,16 @@
-"""Tuning (uuvsynth.study.tune): the tuned gains are certified and no worse than the default design."""
+"""Tuning (uuvsynth.study.tune): the tuned gains are certified, no worse than the default design, and
+filtered by the network certificate when the file declares a network."""
 
 from __future__ import annotations
+
+import json
 
 import pytest
 import yaml
 
 from uuvsynth.study.sweep import evaluate
 
-from helpers import quick
+from helpers import DATA, quick
 
 
 @pytest.mark.slow
@@ -27,3 +30,16 @@ def test_tune_is_certified_and_no_worse_than_the_default(tmp_path, cli):
     check = cli("certify", "--gains", out, top)
     assert check.exit_code == 0, check.output
 
+
+@pytest.mark.slow
+def test_tune_starts_from_the_network_design_and_filters_by_the_network_certificate(tmp_path, cli):
+    out = tmp_path / "t.json"
+    r = cli("tune", DATA / "for_network_small.yaml", "--runs", "1", "--budget", "2", "--workers", "1", "-o", out)
+    assert r.exit_code == 0, r.output
+    doc = json.loads(out.read_text())
+    first, lmi = doc["search"]["candidates"]
+    assert first["for_network"] and first["certified"]
+    # The file's LMI design diverges on this network: the network certificate rejects it, whatever
+    # its idealised certificate says.
+    assert not lmi["certified"] and "network certificate" in lmi["reason"]
+    assert doc["design"]["for_network"] and doc["search"]["best"]["for_network"]
