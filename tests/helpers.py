@@ -33,11 +33,21 @@ TWO_MODE_COUNTEREXAMPLE = {
 }
 
 
+# A random-geometric generator: a 100 × 100 × 60 m box, range 22 m, every 25th follower pinned, all reached.
+RGG = {"graph": "random-geometric", "range": 22.0, "box": [100, 100, 60], "seed": 3,
+       "pins": {"every": 25, "reach_all": True}}
+
+
 def quick(path=CONFIGS / "paper_fixed.yaml", **verify) -> dict:
     """The topology document at ``path`` with the QUICK scenario and ``verify`` over its ``verify``."""
     doc = yaml.safe_load(Path(path).read_text())
     doc["verify"] = {**doc.get("verify", {}), **QUICK, **verify}
     return doc
+
+
+def generated(n: int, **generate):
+    """A generated topology of n followers (the ``generate`` section of a topology file)."""
+    return parse_topology({"followers": n, "generate": generate}, "gen.yaml")
 
 
 def line(n: int):

@@ -1,18 +1,15 @@
-"""Scale paths checked against the dense paths they replace, on fleets small enough for both:
-sparse extremes against eigvalsh, the interval certificate against the listed one, the modal
-Arnoldi monodromy against dense expm, and the summaries that replace eigenvalue lists."""
+"""The sparse spectra of large fleets (uuvsynth.graph.spectra) checked against the dense paths they
+replace, on fleets small enough for both: sparse extremes against eigvalsh, λ_min's certificates
+against shift-invert Lanczos, and the summaries that replace eigenvalue lists."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from uuvsynth.certificate import periodic
-from uuvsynth.certificate.recertify import Deployed, certify_analysis
 from uuvsynth.errors import SpectrumError
 from uuvsynth.graph import spectra
 from uuvsynth.graph.kernel import gershgorin
@@ -20,16 +17,8 @@ from uuvsynth.graph.spectra import analyze, extreme_eigenvalues
 from uuvsynth.graph.topology import blocks, topology_graphs
 from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.report import certification as report
-from uuvsynth.study.design import design
 
-from helpers import CONFIGS, EXAMPLES
-
-RGG = {"graph": "random-geometric", "range": 22.0, "box": [100, 100, 60], "seed": 3,
-       "pins": {"every": 25, "reach_all": True}}
-
-
-def generated(n: int, **generate):
-    return parse_topology({"followers": n, "generate": generate}, "gen.yaml")
+from helpers import CONFIGS, RGG, generated
 
 
 def component_blocks(top):
@@ -191,50 +180,6 @@ def test_analysis_above_the_limit_keeps_extremes_and_lambda0(monkeypatch):
     m, n = listed.modes[0], extremes.modes[0]
     assert n.count == m.count and n.zero_count == m.zero_count
     assert n.lambda_max == pytest.approx(m.lambda_max, rel=1e-6)
-
-
-@pytest.mark.slow
-def test_interval_certificate_is_never_more_optimistic_than_the_listed_one(monkeypatch):
-    """Tested over [λ_min, Gershgorin] instead of eigenvalue by eigenvalue: same verdict for a
-    design, an achieved decay no better, and a failure found when gains are cut."""
-    top = generated(400, **RGG)
-    d = design(top)
-    deployed = Deployed(d.synthesis.gains, top.design.observer_decay, top.design.controller_decay)
-    listed = certify_analysis(analyze(top), deployed)
-    monkeypatch.setattr(spectra, "SPECTRUM_LIMIT", 50)
-    interval = certify_analysis(analyze(top), deployed)
-    assert listed.certified and interval.certified
-    assert interval.decay_obs <= listed.decay_obs + 1e-9 and interval.decay_ctl <= listed.decay_ctl + 1e-9
-    assert any("worst over the interval" in c.detail for c in interval.checks)
-    weak = replace(deployed, gains=replace(deployed.gains, L_s=deployed.gains.L_s * 1e-3))
-    assert not certify_analysis(analyze(top), weak).certified
-
-
-@pytest.mark.parametrize("path", [CONFIGS / "paper_switching.yaml", EXAMPLES / "a74_counterexample.yaml",
-                                  pytest.param(None, marks=pytest.mark.slow)],
-                         ids=["paper", "a74", "dropout-rgg"])
-def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
-    top = load_topology(path) if path else generated(
-        90, **{**RGG, "range": 30.0, "modes": {"count": 3, "dropout": 0.4, "dwell": 0.3}})
-    a = analyze(top)
-    L_s, K_s = np.array([50.027, 201.31, 270.12]), np.array([-6.4304, -9.9311])
-    dense = periodic.monodromy(a, L_s, K_s)
-    monkeypatch.setattr(periodic, "DENSE_MONODROMY", 1)
-    modal = periodic.monodromy(a, L_s, K_s)
-    assert dense.method == "dense" and modal.method == "modal Arnoldi"
-    # ARPACK is asked for ARNOLDI_TOL relative accuracy; the margin covers a hundred times that
-    for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * periodic.ARNOLDI_TOL * max(x, 1e-300)
-    assert modal.limit == 1.0 - periodic.ARNOLDI_MARGIN < dense.limit
-
-
-@pytest.mark.slow
-def test_modal_monodromy_catches_the_a74_divergence(monkeypatch):
-    monkeypatch.setattr(periodic, "DENSE_MONODROMY", 1)
-    top = load_topology(EXAMPLES / "a74_counterexample.yaml")
-    d = design(top)
-    assert not d.certificate.certified
-    assert any("monodromy" in r for r in d.certificate.reasons)
 
 
 def test_summaries_replace_lists_above_the_list_limit():
