@@ -19,7 +19,7 @@ from uuvsynth.report.gainsfile import gains_document
 from uuvsynth.study.design import design
 from uuvsynth.study.gains import obtain_gains, recertify_files
 
-from conftest import CONFIGS
+from helpers import CONFIGS
 
 SWITCHING = CONFIGS / "paper_switching.yaml"
 
@@ -43,7 +43,7 @@ def _collected(decorator, args=()):
 
 
 def test_option_groups_not_given_leave_the_file_as_it_is():
-    top = load_topology(CONFIGS / "paper_switching_realistic.yaml")
+    top = load_topology(CONFIGS / "paper_switching_remus100.yaml")
     scenario = _collected(scenario_options)["scenario"]
     assert override_verify(top.verify, **scenario) == top.verify
     assert override_design(top.design, **_collected(design_options)["design"]) == top.design

@@ -4,7 +4,7 @@
 result beside it (``paper_switching_realistic.gains.json``). Re-running the search costs minutes, so
 these tests check the shipped file instead: that it belongs to the config as it is now, that its
 search chose what its own record says is best, that an independent step-by-step computation of the
-network's period map (``Brute``, tests/test_netcert.py) certifies it, and that the config passes its
+network's period map (``Brute``, tests/network_reference.py) certifies it, and that the config passes its
 own verify with it.
 """
 
@@ -15,16 +15,14 @@ import math
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
-from test_netcert import Brute
 
 import uuvsynth
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.topology import topology_graphs
 from uuvsynth.study.gains import load_gains
 from uuvsynth.study.montecarlo import monte_carlo
 
-from conftest import CONFIGS, EXAMPLES
+from helpers import CONFIGS, EXAMPLES
+from network_reference import Brute
 
 REALISTIC = CONFIGS / "paper_switching_realistic.yaml"
 GAINS = CONFIGS / "paper_switching_realistic.gains.json"
@@ -48,13 +46,13 @@ def test_shipped_search_chose_its_best_certified_candidate():
     assert all(p <= lim for p, lim in zip(chosen["peak_input"], limit))
 
 
-def test_shipped_gains_are_certified_for_the_network_by_an_independent_computation(shipped):
+def test_shipped_gains_are_certified_for_the_network_by_an_independent_computation(shipped, cli):
     top, graphs, deployed = shipped
     s = top.verify
     brute = Brute(top, graphs, deployed.gains, s, "deso")
     rho = float(np.max(np.abs(np.linalg.eigvals(brute.monodromy()))))
     assert rho ** (s.duration / (brute.period * s.dt)) <= 0.01  # a 100-fold contraction over the run
-    r = CliRunner().invoke(main, ["certify", "--gains", str(GAINS), str(REALISTIC), "--json"])
+    r = cli("certify", "--gains", GAINS, REALISTIC, "--json")
     assert r.exit_code == 0, r.output
     net = json.loads(r.stdout)[0]["network"]
     # The tool's ρ_net against the brute force, to the rounding of a 1000-step product (as test_netcert).
@@ -71,11 +69,11 @@ def test_shipped_realistic_config_passes_its_own_verify_on_the_linear_model(ship
 
 
 @pytest.mark.slow
-def test_remus100_scenario_fails_and_names_the_fins(tmp_path):
+def test_remus100_scenario_fails_and_names_the_fins(tmp_path, cli):
     """The same scenario on REMUS 100's fins: no gains the network keeps stable stay within the sway or
     heave authority — exit 1, one line, no gains file."""
     out = tmp_path / "g.json"
-    r = CliRunner().invoke(main, ["design", str(REMUS), "-o", str(out)])
+    r = cli("design", REMUS, "-o", out)
     assert r.exit_code == 1 and not out.exists()
     line = r.stderr.strip()
     assert "\n" not in line and "Traceback" not in r.output

@@ -1,20 +1,15 @@
-"""Scale paths checked against the dense paths they replace, on fleets small enough for both:
-sparse extremes against eigvalsh, the interval certificate against the listed one, the modal
-Arnoldi monodromy against dense expm, and the summaries that replace eigenvalue lists."""
+"""The sparse spectra of large fleets (uuvsynth.graph.spectra) checked against the dense paths they
+replace, on fleets small enough for both: sparse extremes against eigvalsh, λ_min's certificates
+against shift-invert Lanczos, and the summaries that replace eigenvalue lists."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from click.testing import CliRunner
 
-from uuvsynth.certificate import arnoldi, periodic
-from uuvsynth.certificate.recertify import Deployed, certify_analysis
-from uuvsynth.cli.commands import main
 from uuvsynth.errors import SpectrumError
 from uuvsynth.graph import extremes, spectra
 from uuvsynth.graph.kernel import gershgorin
@@ -22,16 +17,8 @@ from uuvsynth.graph.spectra import analyze, extreme_eigenvalues
 from uuvsynth.graph.topology import blocks, topology_graphs
 from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.report import analysis as report
-from uuvsynth.study.design import design
 
-from conftest import CONFIGS, EXAMPLES
-
-RGG = {"graph": "random-geometric", "range": 22.0, "box": [100, 100, 60], "seed": 3,
-       "pins": {"every": 25, "reach_all": True}}
-
-
-def generated(n: int, **generate):
-    return parse_topology({"followers": n, "generate": generate}, "gen.yaml")
+from helpers import CONFIGS, RGG, generated
 
 
 def component_blocks(top):
@@ -40,6 +27,7 @@ def component_blocks(top):
         yield sp.csr_matrix(blocks(g, c.nodes[None])[0]), c.pinned
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("thin", [True, False], ids=["factorised", "lanczos"])
 @pytest.mark.parametrize("top", [generated(300, graph="ring", pins={"every": 30}),
                                  generated(240, graph="grid", rows=12, cols=20, pins=[1]),
@@ -89,6 +77,7 @@ def shift_invert_lowest(H) -> tuple[float, float]:
     return lam, 10 * H.shape[0] * np.finfo(float).eps * float(np.max(2 * H.diagonal())) / lam
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dim, degree, n", [(2, 4, 3000), (2, 8, 3000), (2, 16, 3000), (3, 4, 4000), (3, 8, 4000),
                                             (3, 16, 4000), (2, 5, 5000), (2, 5, 10000)])
 @pytest.mark.parametrize("thin", [True, False], ids=["factorised", "lanczos"])
@@ -107,7 +96,8 @@ def test_random_geometric_lambda_min_is_verified_within_the_gap(dim, degree, n, 
     assert true - low <= (extremes.VERIFY_GAP + accuracy) * true
 
 
-def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path):
+@pytest.mark.slow
+def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_path, cli):
     """Issue 15's failure at 10⁴ followers: before the certificate, `design` exited 3 with "λ0 =
     -15.1256: the structure matrices have no positive eigenvalue". Now it certifies, with λ0 within
     VERIFY_GAP below shift-invert Lanczos on the whole H."""
@@ -120,14 +110,14 @@ def test_design_reports_the_true_lambda0_of_a_sparse_network(monkeypatch, tmp_pa
     radius = float(np.sqrt(5 / (1e4 * np.pi)))
     path.write_text(f"followers: 10000\ngenerate: {{graph: random-geometric, range: {radius!r}, "
                     "box: [1, 1], seed: 1, pins: {every: 100, reach_all: true}}\n")
-    result = CliRunner().invoke(main, ["design", str(path), "-o", str(tmp_path / "g.yaml")])
+    result = cli("design", path, "-o", tmp_path / "g.yaml")
     assert result.exit_code == 0, result.output
     lambda0 = yaml.safe_load((tmp_path / "g.yaml").read_text())["lambda0"]
     true, accuracy = shift_invert_lowest(sp.csr_matrix(topology_graphs(load_topology(path))[0].H))
     assert 0 < lambda0 <= true * (1 + accuracy) and true - lambda0 <= (extremes.VERIFY_GAP + accuracy) * true
 
 
-def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypatch, tmp_path):
+def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypatch, tmp_path, cli):
     """Conjugate gradients cut to one step cannot close the certificate: `design` exits 3 naming
     the failed bound, and never reports a negative λ0."""
     monkeypatch.setattr(extremes, "ENVELOPE_LIMIT", 0)
@@ -140,12 +130,13 @@ def test_unverifiable_bound_is_a_spectrum_error_not_a_topology_verdict(monkeypat
     path = tmp_path / "rgg.yaml"
     path.write_text("followers: 400\ngenerate: {graph: random-geometric, range: 0.16, box: [1, 1, 1], seed: 1, "
                     "pins: {every: 100, reach_all: true}}\n")
-    result = CliRunner().invoke(main, ["design", str(path), "-o", str(tmp_path / "g.yaml")])
+    result = cli("design", path, "-o", tmp_path / "g.yaml")
     assert result.exit_code == 3 and "λ_min not verified" in result.output
     assert "no positive eigenvalue" not in result.output and "Traceback" not in result.output
     assert not (tmp_path / "g.yaml").exists()
 
 
+@pytest.mark.slow
 def test_certificates_fail_above_the_true_value(monkeypatch):
     """Both proofs refuse a shift above λ_min (λ_2): the M-matrix certificate finds no positive x
     with H x > σ x, and the inertia of L − σI shows two negative pivots."""
@@ -161,6 +152,7 @@ def test_certificates_fail_above_the_true_value(monkeypatch):
         extremes._laplacian_bound(Lap.tocsr(), mu / (1 - extremes.VERIFY_SHIFT), "test")
 
 
+@pytest.mark.slow
 def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
     """Sylvester's law through SuperLU: with diag_pivot_thresh=0 and a symmetric order, the row and
     column permutations agree and the negative pivots count the eigenvalues below σ — checked for
@@ -176,6 +168,7 @@ def test_unpivoted_factorisation_has_the_inertia_of_the_matrix():
         assert int(np.sum(lu.U.diagonal() < 0)) == k
 
 
+@pytest.mark.slow
 def test_analysis_above_the_limit_keeps_extremes_and_lambda0(monkeypatch):
     top = generated(400, **RGG)
     listed = analyze(top)
@@ -187,47 +180,6 @@ def test_analysis_above_the_limit_keeps_extremes_and_lambda0(monkeypatch):
     m, n = listed.modes[0], extremes.modes[0]
     assert n.count == m.count and n.zero_count == m.zero_count
     assert n.lambda_max == pytest.approx(m.lambda_max, rel=1e-6)
-
-
-def test_interval_certificate_is_never_more_optimistic_than_the_listed_one(monkeypatch):
-    """Tested over [λ_min, Gershgorin] instead of eigenvalue by eigenvalue: same verdict for a
-    design, an achieved decay no better, and a failure found when gains are cut."""
-    top = generated(400, **RGG)
-    d = design(top)
-    deployed = Deployed(d.synthesis.gains, top.design.observer_decay, top.design.controller_decay)
-    listed = certify_analysis(analyze(top), deployed)
-    monkeypatch.setattr(spectra, "SPECTRUM_LIMIT", 50)
-    interval = certify_analysis(analyze(top), deployed)
-    assert listed.certified and interval.certified
-    assert interval.decay_obs <= listed.decay_obs + 1e-9 and interval.decay_ctl <= listed.decay_ctl + 1e-9
-    assert any("worst over the interval" in c.detail for c in interval.checks)
-    weak = replace(deployed, gains=replace(deployed.gains, L_s=deployed.gains.L_s * 1e-3))
-    assert not certify_analysis(analyze(top), weak).certified
-
-
-@pytest.mark.parametrize("path", [CONFIGS / "paper_switching.yaml", EXAMPLES / "a74_counterexample.yaml", None],
-                         ids=["paper", "a74", "dropout-rgg"])
-def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
-    top = load_topology(path) if path else generated(
-        90, **{**RGG, "range": 30.0, "modes": {"count": 3, "dropout": 0.4, "dwell": 0.3}})
-    a = analyze(top)
-    L_s, K_s = np.array([50.027, 201.31, 270.12]), np.array([-6.4304, -9.9311])
-    dense = periodic.monodromy(a, L_s, K_s)
-    monkeypatch.setattr(periodic, "DENSE_MONODROMY", 1)
-    modal = periodic.monodromy(a, L_s, K_s)
-    assert dense.method == "dense" and modal.method == "modal Arnoldi"
-    # ARPACK is asked for ARNOLDI_TOL relative accuracy; the margin covers a hundred times that
-    for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * arnoldi.ARNOLDI_TOL * max(x, 1e-300)
-    assert modal.limit == 1.0 - periodic.ARNOLDI_MARGIN < dense.limit
-
-
-def test_modal_monodromy_catches_the_a74_divergence(monkeypatch):
-    monkeypatch.setattr(periodic, "DENSE_MONODROMY", 1)
-    top = load_topology(EXAMPLES / "a74_counterexample.yaml")
-    d = design(top)
-    assert not d.certificate.certified
-    assert any("monodromy" in r for r in d.certificate.reasons)
 
 
 def test_summaries_replace_lists_above_the_list_limit():
@@ -246,11 +198,11 @@ def test_summaries_replace_lists_above_the_list_limit():
     assert all(m["eigenvalues"] is not None for m in small["modes"].values())
 
 
-def test_analyze_full_spectrum_flag_lists_every_eigenvalue(tmp_path):
+def test_analyze_full_spectrum_flag_lists_every_eigenvalue(tmp_path, cli):
     path = tmp_path / "ring.yaml"
     path.write_text("followers: 120\ngenerate: {graph: ring, pins: {every: 12}}\n")
-    summary = CliRunner().invoke(main, ["analyze", str(path)])
-    full = CliRunner().invoke(main, ["analyze", str(path), "--full-spectrum", "--json"])
+    summary = cli("analyze", path)
+    full = cli("analyze", path, "--full-spectrum", "--json")
     assert summary.exit_code == 0 and full.exit_code == 0
     assert "summarised" in summary.output and len(summary.output.splitlines()) < 10
     lam = json.loads(full.output)["modes"]["fixed"]["eigenvalues"]

@@ -1,20 +1,16 @@
-"""What breaks deployed gains (whatif) and what raises λ0 (analyze --suggest)."""
+"""What breaks deployed gains (uuvsynth.study.whatif): single and double failures, cuts, redesign."""
 
 from __future__ import annotations
 
-import itertools
 import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uuvsynth.certificate.recertify import Deployed, certify_gains
-from uuvsynth.cli.commands import main
 from uuvsynth.graph.kernel import component_labels
-from uuvsynth.graph.suggest import suggest
 from uuvsynth.graph.topology import mode_graph
 from uuvsynth.io.config import DesignSettings, load_topology, parse_topology
 from uuvsynth.lmi.synthesis import synthesize
@@ -31,20 +27,7 @@ from uuvsynth.study.whatif import (
     without,
 )
 
-from conftest import CONFIGS, EXAMPLES
-
-
-def run(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
-
-
-def line(n: int):
-    return parse_topology({"followers": n, "edges": [[i, i + 1] for i in range(1, n)], "leader": [1]}, "line.yaml")
-
-
-def ring(n: int, pins):
-    return parse_topology({"followers": n, "edges": [[i, i % n + 1] for i in range(1, n + 1)], "leader": list(pins)},
-                          "ring.yaml")
+from helpers import CONFIGS, EXAMPLES, line, ring, smallest_positive
 
 
 def gains_for(lam0: float, alpha_o=1.0, alpha_c=0.25) -> Deployed:
@@ -52,14 +35,7 @@ def gains_for(lam0: float, alpha_o=1.0, alpha_c=0.25) -> Deployed:
     return Deployed(syn.gains, alpha_o, alpha_c, "test")
 
 
-def smallest_positive(top) -> float:
-    """Independent: dense eigvalsh of every failed H, zeros counted from the components."""
-    g = mode_graph(top.modes[0], top.n_followers)
-    lam = np.linalg.eigvalsh(g.dense_H())
-    return float(lam[sum(not c.pinned for c in g.components)])
-
-
-def test_every_link_loss_of_a_line_disconnects():
+def test_every_link_loss_of_a_line_disconnects(cli):
     top = line(5)
     w = what_if(top, gains_for(0.05))
     links = [r for r in w.singles if r.failures[0].kind == "link"]
@@ -68,7 +44,7 @@ def test_every_link_loss_of_a_line_disconnects():
     cut = {r.failures[0].nodes: r.unreachable for r in links}
     assert cut[("2", "3")] == ("3", "4", "5")
     assert not w.secure and w.exit_code == 1
-    r = run("whatif", CONFIGS / "paper_fixed.yaml")
+    r = cli("whatif", CONFIGS / "paper_fixed.yaml")
     assert r.exit_code == 1 and r.stdout.strip().splitlines()[-1].startswith("N-1 NOT secure: 7/8 single failures")
 
 
@@ -106,6 +82,7 @@ def random_geometric(n: int, radius: float, seed: int, pin_every: int = 10):
     return parse_topology(doc, "rgg.yaml")
 
 
+@pytest.mark.slow
 def test_the_fast_route_of_a_large_fleet_equals_exact_recertification():
     top = random_geometric(90, 0.32, seed=4)
     assert top.n_followers > EXACT_LIMIT and top.schedule is None
@@ -130,6 +107,7 @@ def graphs_with_pins(draw):
     return parse_topology(doc, "g.yaml")
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(graphs_with_pins())
 def test_tarjan_cuts_equal_relabelling_every_failed_graph(top):
@@ -157,8 +135,8 @@ def test_pairs_are_all_double_failures_when_few():
     assert all(len(r.failures) == 2 for r in w.pairs)
 
 
-def test_whatif_json(tmp_path):
-    r = run("whatif", CONFIGS / "ring8.yaml", "--json")
+def test_whatif_json(tmp_path, cli):
+    r = cli("whatif", CONFIGS / "ring8.yaml", "--json")
     doc = json.loads(r.stdout)
     assert r.exit_code == doc["exit_code"] == (0 if doc["secure"] else 1)
     assert len(doc["singles"]) == 8 + 1 + 8
@@ -169,117 +147,26 @@ def test_whatif_json(tmp_path):
 
 
 # --------------------------------------------------------------------------------------------------
-# analyze --suggest
-# --------------------------------------------------------------------------------------------------
-
-
-def fd_allowance(lam: np.ndarray, U: np.ndarray, v: np.ndarray, h: float) -> float:
-    """Error of the forward difference ``(λ_min(H + h vvᵀ) − λ_min(H))/h`` against dλ_min/dh = (vᵀu₀)².
-
-    Truncation: ``h·|λ''|/2`` with ``λ'' = 2 Σ_{j>0} (vᵀu₀)²(vᵀu_j)²/(λ₀ − λ_j)`` (second-order
-    perturbation theory), doubled for the third-order rest; rounding: two eigenvalues each within
-    ``n·eps·‖H‖`` (eigvalsh is backward stable), divided by h.
-    """
-    c = v @ U
-    second = 2 * np.sum(c[0] ** 2 * c[1:] ** 2 / np.abs(lam[0] - lam[1:]))
-    return h * second + 2 * len(lam) * np.finfo(float).eps * np.abs(lam).max() / h
-
-
-def test_suggestions_raise_lambda0_and_the_first_order_estimate_is_the_derivative():
-    top = ring(8, [1])
-    picks = suggest(top, 3)
-    assert len(picks) == 3
-    g = mode_graph(top.modes[0], 8)
-    lam, U = np.linalg.eigh(g.dense_H())
-    n, eps = len(lam), np.finfo(float).eps
-    # λ_min by another route is within n·eps·‖H‖ of eigh's; u₀ within that over the spectral gap
-    rounding = 2 * n * eps * lam[-1]
-    before = smallest_positive(top)
-    assert abs(picks[0].before - before) <= rounding
-    for a, b in itertools.pairwise(picks):
-        assert abs(b.before - a.after) <= 2 * n * eps * (lam[-1] + 2)  # a pick adds a weight ≤ 1 twice
-    assert all(p.after > p.before for p in picks)
-    # the estimate is the derivative of λ_min in the added weight: check it by a finite difference
-    u = U[:, 0]
-    k = top.followers.index(picks[0].nodes[0])
-    assert picks[0].kind == "pin"
-    assert abs(picks[0].estimate - u[k] ** 2) <= 2 * abs(u[k]) * rounding / (lam[1] - lam[0])
-    h = 1e-6
-    H = g.dense_H().copy()
-    H[k, k] += h
-    e_k = np.eye(n)[k]
-    assert abs((np.linalg.eigvalsh(H)[0] - lam[0]) / h - picks[0].estimate) <= fd_allowance(lam, U, e_k, h)
-
-
-def test_suggest_link_sensitivity_matches_a_finite_difference():
-    top = line(6)
-    g = mode_graph(top.modes[0], 6)
-    lam, U = np.linalg.eigh(g.dense_H())
-    u = U[:, 0]
-    i, j, h = 0, 5, 1e-6
-    H = g.dense_H().copy()
-    H[i, i] += h
-    H[j, j] += h
-    H[i, j] -= h
-    H[j, i] -= h
-    v = np.eye(6)[i] - np.eye(6)[j]  # the added link is h·vvᵀ
-    assert abs((np.linalg.eigvalsh(H)[0] - lam[0]) / h - (u[i] - u[j]) ** 2) <= fd_allowance(lam, U, v, h)
-
-
-def test_analyze_suggest_cli():
-    r = run("analyze", CONFIGS / "paper_switching.yaml", "--suggest", "2", "--json")
-    assert r.exit_code == 0
-    doc = json.loads(r.stdout)
-    assert doc["suggestions"] and all(s["lambda_min_after"] > s["lambda_min_before"] for s in doc["suggestions"])
-    r = run("analyze", CONFIGS / "ring8.yaml", "--suggest", "1")
-    assert "λ0 with every suggestion: 0.0725298 →" in r.stdout
-
-
-def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkeypatch):
-    """Since the λ₀ normalisation a long line designs fine, so the solver's failure is simulated: what
-    is checked is that the error names where λ0 comes from."""
-    from uuvsynth.errors import InfeasibleError
-    from uuvsynth.study import design as pipeline
-
-    def infeasible(*args, **kwargs):
-        raise InfeasibleError("observer LMI (57): infeasible")
-
-    monkeypatch.setattr(pipeline, "synthesize", infeasible)
-    n = 40
-    doc = {"followers": n, "edges": [[i, i + 1] for i in range(1, n)], "leader": [1]}
-    with pytest.raises(InfeasibleError) as exc:
-        design(parse_topology(doc, "longline.yaml"))
-    msg = str(exc.value)
-    assert msg.startswith("longline.yaml: observer LMI (57): infeasible; ")
-    assert "the binding eigenvalue is λ0 = " in msg and "of mode fixed, component {1, 2, 3" in msg
-    assert "`uuvsynth analyze longline.yaml --suggest 3`" in msg
-
-
-def test_failed_monodromy_says_which_components_are_unreached_and_where_it_is_stable(tmp_path):
-    r = run("design", "examples/a74_counterexample.yaml", "-o", tmp_path / "g.yaml")
-    hint = next(x for x in r.stdout.splitlines() if x.startswith("  hint:"))
-    assert "in A {2}; in B {1, 2}" in hint and "stable common dwell times per mode: [" in hint
-
-
-# --------------------------------------------------------------------------------------------------
 # whatif --redesign: is the topology N-1 securable if we redesign after a failure?
 # --------------------------------------------------------------------------------------------------
 
 RING6 = EXAMPLES / "ring6_two_pinned.yaml"
 
 
-def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_not():
+@pytest.mark.slow
+def test_redesign_secures_the_two_pinned_ring_of_six_that_its_nominal_gains_do_not(cli):
     """Both readings on one ring: gains designed for the intact ring (min-gain, tight at its λ0) break
     on every loss that lowers λ0; a design per degraded topology certifies every one."""
-    nominal = run("whatif", RING6)
+    nominal = cli("whatif", RING6)
     assert nominal.exit_code == 1
     assert nominal.stdout.strip().splitlines()[-1].startswith("N-1 NOT secure: ")
-    redesigned = run("whatif", RING6, "--redesign")
+    redesigned = cli("whatif", RING6, "--redesign")
     assert redesigned.exit_code == 0, redesigned.output
     assert redesigned.stdout.strip().splitlines()[-1] == (
         "N-1 securable by redesign: 14/14 single failures have a certified design")
 
 
+@pytest.mark.slow
 def test_redesigned_gains_are_certified_by_the_certificate_from_the_numbers():
     """Two methods agree on every failure: the redesign (spectra per component, `certify_analysis`)
     and `certify_gains` (stacked dense eigvalsh) on the degraded topology with the redesigned gains.
@@ -312,6 +199,7 @@ def test_redesigned_gains_are_certified_by_the_certificate_from_the_numbers():
     assert all(design(without(top, r.failures)).certificate.certified for r in w.singles)
 
 
+@pytest.mark.slow
 def test_redesign_names_the_failures_no_gains_can_help():
     """One pin: losing it, or its vehicle, leaves followers unreached — a property of the topology."""
     top = ring(6, [1])
@@ -367,7 +255,7 @@ def test_redesign_of_a_schedule_whose_redesigned_gains_fail_the_monodromy():
     assert all(w.verdict(x) == "unreachable" for x in w.singles if x is not r)
 
 
-def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch):
+def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch, cli):
     from uuvsynth.errors import SolverError
     from uuvsynth.lmi import synthesis
 
@@ -375,20 +263,21 @@ def test_redesign_solver_failure_is_an_error_that_names_the_failure(monkeypatch)
         raise SolverError("observer LMI (62): solver CLARABEL failed (numerical trouble)")
 
     monkeypatch.setattr(synthesis, "synthesize", broken)
-    r = run("whatif", RING6, "--redesign")
+    r = cli("whatif", RING6, "--redesign")
     assert r.exit_code == 3 and r.stdout == ""
     assert r.stderr.startswith(f"uuvsynth: error: {RING6} without ") and r.stderr.count("\n") == 1
     assert "solver CLARABEL failed" in r.stderr
 
 
-def test_redesign_with_gains_is_a_usage_error(tmp_path):
-    r = run("whatif", RING6, "--redesign", "--gains", tmp_path / "any.gains.yaml")
+def test_redesign_with_gains_is_a_usage_error(tmp_path, cli):
+    r = cli("whatif", RING6, "--redesign", "--gains", tmp_path / "any.gains.yaml")
     assert r.exit_code == 2 and r.stdout == ""
     assert r.stderr.startswith("uuvsynth: error: --redesign designs new gains") and r.stderr.count("\n") == 1
 
 
-def test_redesign_json_and_pairs():
-    r = run("whatif", RING6, "--redesign", "--pairs", "--json")
+@pytest.mark.slow
+def test_redesign_json_and_pairs(cli):
+    r = cli("whatif", RING6, "--redesign", "--pairs", "--json")
     doc = json.loads(r.stdout)
     assert r.exit_code == doc["exit_code"] == 0 and doc["reading"] == "redesign" and doc["secure"]
     assert doc["design"]["alpha_o"] == 2.0 and doc["design"]["syntheses"] >= 1
@@ -402,10 +291,11 @@ def test_redesign_json_and_pairs():
     for p in doc["pairs"]["results"]:
         assert (p["verdict"] == "unreachable") == bool(p["unreachable"])
         assert p["gains"] is None if p["unreachable"] else p["gains"] is not None
-    plain = json.loads(run("whatif", RING6, "--json").stdout)
+    plain = json.loads(cli("whatif", RING6, "--json").stdout)
     assert plain["reading"] == "gains" and "verdict" not in plain["singles"][0]
 
 
+@pytest.mark.slow
 def test_a_design_for_a_smaller_lambda0_secures_what_the_own_design_does_not():
     """The paper's set without F1: the design at its own λ0 (smaller gains) fails the monodromy —
     `design` says so — but a design of the run for a smaller λ0 meets its LMIs too and certifies,

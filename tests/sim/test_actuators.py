@@ -9,20 +9,17 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from scipy.optimize import linprog
 from scipy.signal import step
 
-from uuvsynth.cli.commands import main
 from uuvsynth.io.config import load_topology
 from uuvsynth.io.scenario import ACTUATOR_PRESETS, ActuatorSettings, DisturbanceTerm
 from uuvsynth.sim.actuators import PRESETS, BlueROV2HeavyActuators, Remus100Actuators, resolve
 from uuvsynth.sim.models import VehicleParameters
-from uuvsynth.sim.simulation import disturbance_for
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import BAD, DATA
+from helpers import BAD, DATA
 
 
 def test_remus100_limits_follow_from_the_cited_data():
@@ -107,6 +104,7 @@ def test_bluerov2_authority_follows_from_the_thrust_curve_by_hand():
     assert corner_scale(B, [0, 0, -1, 0, 0]) == pytest.approx(4 * F_REV, rel=1e-7)
 
 
+@pytest.mark.slow
 def test_bluerov2_limits_are_the_largest_reachable_box():
     """Every corner of the preset's box is reachable (K = 0) and at least one is only just: the box
     is inside the attainable set and cannot grow. Independent LPs, one per corner."""
@@ -118,6 +116,7 @@ def test_bluerov2_limits_are_the_largest_reachable_box():
     assert box[0] < 0.5 * a.authority()[0]  # surge, sway and yaw share the four horizontal thrusters
 
 
+@pytest.mark.slow
 def test_bluerov2_lag_has_the_mean_delay_of_the_thruster_response():
     """T = ∫ (1 − y_step) dt of K(s) = (6136 s + 108700)/(s³ + 89 s² + 9258 s + 108700), unit gain."""
     a = BlueROV2HeavyActuators()
@@ -137,17 +136,18 @@ def test_every_preset_resolves_and_bounds_the_linear_model():
     assert "BlueROV2 Heavy" in act.source
 
 
-def test_verify_flies_the_bluerov2_preset_from_the_command_line():
-    r = CliRunner().invoke(main, ["verify", str(DATA / "short_fixed.yaml"), "--model", "nonlinear", "--no-baseline",
-                                  "--duration", "1", "--actuators", "bluerov2-heavy", "--json"])
+@pytest.mark.slow
+def test_verify_flies_the_bluerov2_preset_from_the_command_line(cli):
+    r = cli("verify", DATA / "short_fixed.yaml", "--model", "nonlinear", "--no-baseline",
+            "--duration", "1", "--actuators", "bluerov2-heavy", "--json")
     assert r.exit_code in (0, 1), r.stderr
     act = json.loads(r.stdout)["impairments"]["actuators"]
     assert "BlueROV2 Heavy preset" in act["source"]
     np.testing.assert_allclose(act["limits"], BlueROV2HeavyActuators().limits(), rtol=1e-12)
 
 
-def test_unknown_preset_is_one_line_exit_2_naming_the_presets():
-    r = CliRunner().invoke(main, ["verify", str(BAD / "actuators_preset_typo.yaml")])
+def test_unknown_preset_is_one_line_exit_2_naming_the_presets(cli):
+    r = cli("verify", BAD / "actuators_preset_typo.yaml")
     assert r.exit_code == 2, r.stdout
     err = r.stderr.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in r.stdout + r.stderr
@@ -164,6 +164,7 @@ def short():
 LIMITS = (40.0, 30.0, 30.0, 3.0, 2.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("lag", [None, (0.5, 0.1, 0.1, 0.1, 0.1)])
 def test_applied_force_never_exceeds_its_limit(short, lag):
     top, gains = short
@@ -181,6 +182,7 @@ def test_applied_force_never_exceeds_its_limit(short, lag):
         assert np.all(tr.tau_applied[0] == 0)  # the lag starts from idle actuators
 
 
+@pytest.mark.slow
 def test_first_order_lag_follows_its_input(short):
     """τ̇_applied = (clip(τ) − τ_applied)/T: check the derivative at the records by finite differences."""
     top, gains = short
@@ -194,6 +196,7 @@ def test_first_order_lag_follows_its_input(short):
     np.testing.assert_allclose(rate, expected, atol=2e-2 * scale)
 
 
+@pytest.mark.slow
 def test_applied_input_keeps_the_disturbance_estimate_honest(short):
     """Saturated for good by a disturbance beyond the actuators' reach: the DESO that integrates
     the applied input still estimates the true disturbance; the one fed the commanded input
@@ -207,7 +210,7 @@ def test_applied_input_keeps_the_disturbance_estimate_honest(short):
     final = slice(-100, None)  # the last second
     tr_a = verify(top, gains, applied, record=True).trajectories[0]
     tr_c = verify(top, gains, commanded, record=True).trajectories[0]
-    truth = disturbance_for(base, top.n_followers).value(0.0, 0.0)
+    truth = np.tile(d_true, (top.n_followers, 1))  # the constant term, on every follower
     # applied: d (what the DESO must estimate) is the real disturbance, and d̂ has converged to it
     np.testing.assert_allclose(tr_a.d, np.broadcast_to(truth, tr_a.d.shape), atol=1e-9)
     assert np.abs(tr_a.x_hat[final, :, 0, 2] - truth[:, 0]).max() < 1e-2

@@ -6,8 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import yaml
 
-from uuvsynth.io.config import load_topology
+from uuvsynth.io.config import load_topology, parse_topology
 from uuvsynth.io.scenario import ActuatorSettings, CommsSettings, LeaderSettings, SensingSettings, VerifySettings
 from uuvsynth.sim.actuators import resolve
 from uuvsynth.sim.closedloop import ClosedLoop, Leader, Run
@@ -16,7 +17,7 @@ from uuvsynth.sim.models import NOMINAL
 from uuvsynth.study.design import design
 from uuvsynth.study.verification import verify
 
-from conftest import CONFIGS, DATA
+from helpers import CONFIGS, DATA
 
 DT = 1e-3
 
@@ -39,6 +40,7 @@ def state(rng, rows=4):
     return rng.normal(size=(rows, 5, 5))
 
 
+@pytest.mark.slow
 def test_sensing_noise_has_the_requested_standard_deviation(fixed):
     """y_i − (true sum) = Σ_links W_il n_l with n ~ N(0, σ²): standardised, it is N(0, 1).
 
@@ -95,6 +97,7 @@ def test_a_pure_delay_shows_an_input_change_exactly_that_much_later(fixed, what)
     assert first == k0 + round(lag / DT)
 
 
+@pytest.mark.slow
 def test_measured_packet_loss_matches_the_probability(fixed):
     """Each packet on each link is lost independently: the count is binomial(n, p); 4σ tolerance."""
     p = 0.3
@@ -133,15 +136,33 @@ def test_noise_and_loss_have_their_own_streams(fixed):
     np.testing.assert_array_equal(*rng_states)
 
 
+@pytest.mark.slow
 def test_ideal_limits_recover_the_idealised_run_exactly():
-    top = load_topology(DATA / "short_fixed.yaml")
-    gains = design(top).synthesis.gains
-    ideal_values = replace(top.verify, sensing=SensingSettings(rate=None, noise=0.0, angle_noise=0.0, latency=0.0),
-                           comms=CommsSettings(rate=None, delay=0.0, loss=0.0), actuators=ActuatorSettings())
-    a, b = verify(top, gains, top.verify), verify(top, gains, ideal_values)
-    assert a.models == b.models and b.settings.idealised
+    """Every impairment written out at its ideal value — continuous, noiseless, instantaneous and
+    lossless, with extrapolation on (an instantaneous channel leaves nothing to predict), no actuator
+    limits — flies exactly the run of the same file without those sections; the impaired file, as
+    the check that the comparison tells runs apart, does not."""
+    doc = yaml.safe_load((DATA / "short_fixed.yaml").read_text())
+    plain = parse_topology(doc, "plain.yaml")
+    ideal = parse_topology({**doc, "verify": {
+        **doc["verify"],
+        "sensing": {"rate": None, "noise": 0.0, "angle_noise": 0.0, "latency": 0.0},
+        "comms": {"rate": None, "delay": 0.0, "loss": 0.0, "extrapolate": True},
+        "actuators": {},
+    }}, "ideal.yaml")
+    impaired = parse_topology({**doc, "verify": {
+        **doc["verify"], "sensing": {"rate": 20, "noise": 0.01, "latency": 0.05}, "comms": {"rate": 10, "delay": 0.1},
+    }}, "impaired.yaml")
+    assert ideal.verify != plain.verify  # two different files, not one run twice
+    gains = design(plain).synthesis.gains
+    a, b = verify(plain, gains, plain.verify), verify(ideal, gains, ideal.verify)
+    assert b.settings.idealised and a.models == b.models
+    short = {"model": "linear", "baseline": False, "duration": 2.0}
+    assert verify(impaired, gains, replace(impaired.verify, **short)).models != verify(
+        plain, gains, replace(plain.verify, **short)).models
 
 
+@pytest.mark.slow
 def test_unreached_limits_change_nothing_but_rounding():
     """Limits no demand reaches: τ is clipped to itself and the DESO integrates the applied input,
     recovered by inverting the linearisation (48) on the nominal model — equal up to rounding."""
@@ -157,16 +178,21 @@ def test_unreached_limits_change_nothing_but_rounding():
         assert rb.deso.saturation_fraction == 0.0
 
 
-def test_sampled_sensing_at_the_grid_rate_approaches_continuous_sensing():
+@pytest.mark.slow
+@pytest.mark.parametrize("channel", ["sensing", "comms"])
+def test_sampling_at_the_grid_rate_approaches_the_idealised_run(channel):
     """ZOH at every step is a delay of at most dt: the metrics move by O(dt), not more."""
     top = load_topology(DATA / "short_fixed.yaml")
     gains = design(top).synthesis.gains
     base = replace(top.verify, model="linear", baseline=False)
     a = verify(top, gains, base).models[0].deso
-    b = verify(top, gains, replace(base, sensing=SensingSettings(rate=1 / base.dt))).models[0].deso
+    at_grid = {"sensing": SensingSettings(rate=1 / base.dt)} if channel == "sensing" else {
+        "comms": CommsSettings(rate=1 / base.dt)}
+    b = verify(top, gains, replace(base, **at_grid)).models[0].deso
     assert b.e_p == pytest.approx(a.e_p, rel=0.05) and b.e_v == pytest.approx(a.e_v, rel=0.05)
 
 
+@pytest.mark.slow
 def test_runs_are_reproducible_and_noise_does_not_change_the_start():
     top = load_topology(DATA / "short_fixed.yaml")
     gains = design(top).synthesis.gains
@@ -180,6 +206,7 @@ def test_runs_are_reproducible_and_noise_does_not_change_the_start():
     assert not np.array_equal(other.trajectories[0].p[0], v1.trajectories[0].p[0])
 
 
+@pytest.mark.slow
 def test_held_packets_match_an_independent_sampled_data_simulation():
     """Two followers on a line, the leader pinning the first; estimates broadcast at 10 Hz and held.
 
