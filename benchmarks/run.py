@@ -473,10 +473,26 @@ def linear_1000_vs_solve_ivp(args) -> Result:
 
 @target
 def linear_10k(args) -> Result:
-    run, *_ = _linear_fleet(10_000, 10.0)
-    seconds = best_of(run, 1)
-    return Result("linear_10k", "linear fleet, 10⁴ followers (pinned ring), 10 s, default integrator", "absolute",
-                  seconds, "s", "≤ 20 s", seconds <= 20)
+    """10⁴ followers over 10 s: exact (the Chebyshev series in H, no eigenvectors) against today's
+    path before it (beyond the old EXACT_LIMIT = 2000: RK4 auto), which also checks the two agree."""
+    run, _, _, _ = _linear_fleet(10_000, 10.0)
+    t = time.perf_counter()
+    ours = run()
+    seconds = time.perf_counter() - t
+    peer = "absolute"
+    if not args.quick:  # today's path takes 44 s on the idle machine
+        t = time.perf_counter()
+        theirs = _todays_path(run)
+        rk4 = time.perf_counter() - t
+        peer = f"today's path, RK4 auto ({rk4:.1f} s; final states {_relative(theirs, ours):.1e} apart)"
+    return Result("linear_10k", f"linear fleet, 10⁴ followers (pinned ring), 10 s, default integrator "
+                  f"({ours.integration.plan.method})", peer, seconds, "s", "≤ 20 s", seconds <= 20)
+
+
+def _relative(a, b) -> float:
+    """Largest relative difference of the final positions and velocities of two trajectories."""
+    return max(float(np.linalg.norm(getattr(a, k)[-1] - getattr(b, k)[-1]) / np.linalg.norm(getattr(b, k)[-1]))
+               for k in ("p", "v"))
 
 
 @target

@@ -52,7 +52,7 @@ from . import chebyshev
 STABILITY = 2.0  # |h μ| at most this: RK4 damps every closed-loop mode by 3× or more per step
 RK4_LIMIT = 2.785  # |h μ| beyond which RK4 amplifies a real mode: the step, not the plant, diverges
 ROW_STEP_BUDGET = 1e8  # RK4 steps × stacked rows a stiff explicit run may take (≈ 10 min on 100 followers)
-EXACT_LIMIT = 100_000  # followers: up to this many, a linear fleet coupled through H is propagated exactly
+EXACT_LIMIT = 100_000  # followers: up to this many a linear fleet is propagated exactly (≈ 5 KB per follower, run)
 MODAL_LIMIT = 500  # followers: up to this many through eigh of H (dense, cached per mode); above, Chebyshev in H
 MAX_PIECES = 2**12  # a step's Chebyshev series is sought over at most this many equal pieces of it
 
