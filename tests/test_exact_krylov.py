@@ -94,6 +94,7 @@ def _reference(M, p0: np.ndarray, h: float, steps: int):
     return np.array(states), growth, float(np.linalg.norm(M * h, 1))
 
 
+@pytest.mark.slow  # dense 520 × 520 exponentials and powers for the reference: ≈ 10–60 s
 @pytest.mark.parametrize("duration, record", [(10.0, 10.0), (5.0, 0.5)])
 def test_chebyshev_propagation_matches_a_dense_exponential(monkeypatch, duration, record):
     """100 followers (the smallest ideal fleet that is propagated exactly) through the Chebyshev
@@ -113,15 +114,17 @@ def test_chebyshev_propagation_matches_a_dense_exponential(monkeypatch, duration
         got = np.concatenate([tr.p, tr.v] + ([tr.x_hat.transpose(0, 3, 1, 2).reshape(-1, 3 * n, 5)]
                                              if tr.law == "deso" else []), axis=1)
         ref = ref[:, :got.shape[1]]
-        # The method's bound is TOL = 1e-10 per step relative to the terms it sums (the state's flow
-        # and each input's response); those reach 10³ × the state here (gains ≈ 600, λ ≤ 5, the
-        # leader's terms along the sensed and received columns cancel), and a step's error travels
-        # with the flow (≤ growth). The reference's own error: expm is backward stable to about
-        # ‖M h‖₁ ε per step (factor 100 for the bound's constants).
+        # The method's bound per step is Σ_a (TOL S_a + NOISE max S) ‖Z_a‖ over the terms it sums:
+        # the state's flow and each input coefficient's response, which over a step h is at most
+        # about ‖L_s‖ λ_max h times the coefficient (the observer's gain on the sensed sum); a step's
+        # error then travels with the flow (≤ growth). The reference's own error: expm is backward
+        # stable to about ‖M h‖₁ ε per step (factor 100 for the bound's constants).
         scale = np.linalg.norm(ref, axis=(1, 2)).max()
+        terms = max(1.0, np.linalg.norm(d.synthesis.gains.L_s) * np.linalg.eigvalsh(_ring_H(n))[-1] * record)
         k = np.arange(steps + 1)
-        tol = k * (growth * chebyshev.TOL * 1e3 + 100 * norm_Mh * EPS) * scale
+        tol = k * (growth * (chebyshev.TOL + chebyshev.NOISE) * terms + 100 * norm_Mh * EPS) * scale
         assert np.all(np.linalg.norm(got - ref, axis=(1, 2)) <= tol)
+        # and the issue's target, far inside that bound
         assert np.linalg.norm(got[-1] - ref[-1]) <= 1e-8 * np.linalg.norm(ref[-1])
 
 
