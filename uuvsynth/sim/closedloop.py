@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..graph.topology import Graph
-from ..io.scenario import LeaderSettings
 from ..lmi.channel import Gains
 from .actuators import Actuators
+from .leader import Leader
 from .models import ForceTerms, Kinematics, Plant, acceleration, feedback_linearization, linearized_input
 
 
@@ -51,21 +51,6 @@ def linear_parts(law: str, L_s: np.ndarray, K_s: np.ndarray) -> tuple[np.ndarray
         A1[1, 0], A1[1, 1] = k1, k2  # u = k1 H p + k2 H v (101)
         e_u[1] = 1.0
     return A0, A1, e_u
-
-
-@dataclass(frozen=True)
-class Leader:
-    """The leader (51)–(52): ``p_0(t) = start + velocity · t``, each shape (5,)."""
-
-    start: np.ndarray
-    velocity: np.ndarray
-
-    @classmethod
-    def of(cls, settings: LeaderSettings) -> "Leader":
-        return cls(np.array(settings.start, dtype=float), np.array(settings.velocity, dtype=float))
-
-    def p(self, t: float) -> np.ndarray:
-        return self.start + self.velocity * t
 
 
 @dataclass(frozen=True)
@@ -129,6 +114,16 @@ class Extras:
     eta_ddot: np.ndarray  # output acceleration of the plant
     tau: np.ndarray | None  # demanded generalised force
     tau_applied: np.ndarray | None  # what the plant receives
+
+
+@dataclass(frozen=True)
+class _Forces:
+    """What the plant term passes on: the DESO's input, τ demanded and applied, ``J̇ν`` (vehicle rows)."""
+
+    u_deso: np.ndarray
+    tau: np.ndarray | None
+    tau_applied: np.ndarray | None
+    jdot_nu: np.ndarray | None
 
 
 class ClosedLoop:
@@ -211,55 +206,63 @@ class ClosedLoop:
         v_non = kin.apply(X[self.n_lin:, :, 1])
         return np.concatenate([X[:self.n_lin, :, 1], v_non]) if self.n_lin else v_non
 
-    def _network(self, t: float, X: np.ndarray, v: np.ndarray, p0: np.ndarray, seg: Segment):
+    def _network(self, t: float, X: np.ndarray, v: np.ndarray, seg: Segment):
         """``(e_p, e_v, ζ)``: relative position and velocity terms of the laws, and the DESO's ζ."""
         k, held = seg.mode, seg.held
-        b = self.b[k]
+        b, p0, v0 = self.b[k], self.leader.p(t), self.leader.v(t)
         p, p_hat = X[:, :, 0], X[:, :, 2]
         p_sel = p_hat if self.all_deso else np.where(self.deso, p_hat, p)
         v_sel = X[:, :, 3] if self.all_deso else np.where(self.deso, X[:, :, 3], v)
         if held is None:  # ideal network: the exact relative states, now
             HZ = self.apply(k, np.concatenate([p_sel, v_sel, p_hat - p], axis=1))
-            return HZ[:, :5] - self.Hr[k] - b * p0, HZ[:, 5:10] - b * self.leader.velocity, HZ[:, 10:]
+            return HZ[:, :5] - self.Hr[k] - b * p0, HZ[:, 5:10] - b * v0, HZ[:, 10:]
         need = [z for z, held_part in ((p_sel, held.rx_p), (v_sel, held.rx_v), (p, held.y)) if held_part is None]
         HZ = iter(np.split(self.apply(k, np.concatenate(need, axis=1)), len(need), axis=1)) if need else iter(())
         dt = self.dtilde[k]
         # Σ_j a_ij (q_i − q_j) + b_i (q_i − q_0) from the received q_j, q_0, or exact
         rx_p = held.rx_p if held.t_ref is None else held.rx_p + (t - held.t_ref) * held.rx_v  # predicted
         rel_p = dt * p_sel - rx_p if held.rx_p is not None else next(HZ) - b * p0
-        rel_v = dt * v_sel - held.rx_v if held.rx_v is not None else next(HZ) - b * self.leader.velocity
+        rel_v = dt * v_sel - held.rx_v if held.rx_v is not None else next(HZ) - b * v0
         y = held.y if held.y is not None else next(HZ) - b * p0  # measured Σ a_ij (p_i − p_j) + b_i (p_i − p_0)
         e_p = (rel_p if self.all_deso else np.where(self.deso, rel_p, y)) - self.Hr[k]
         return e_p, rel_v, rel_p - y
 
-    def rates(self, t: float, X: np.ndarray, seg: Segment, full: bool = False):
-        """``dX/dt`` at time t (and the :class:`Extras` with ``full``)."""
-        p0 = self.leader.p(t)
-        lin, non = slice(0, self.n_lin), slice(self.n_lin, self.rows)
-        kin = None
-        if self.n_non:
-            eta, nu = X[non, :, 0], X[non, :, 1]
-            kin = Kinematics(eta)
-        v = self.velocity(X, kin)
-        e_p, e_v, zeta = self._network(t, X, v, p0, seg)
-        u = self.k1 * e_p + self.k2 * e_v  # (57) with estimates, (101) with true relative states
+    def _law(self, t: float, X: np.ndarray, v: np.ndarray, seg: Segment) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, ζ)``: the commanded input of (57) with estimates, (101) with true relative states."""
+        e_p, e_v, zeta = self._network(t, X, v, seg)
+        u = self.k1 * e_p + self.k2 * e_v
         if self.all_deso:
             u -= X[:, :, 4]
         else:
             u -= self.deso * X[:, :, 4]
+        return u, zeta
+
+    def _disturbance(self, t: float, seg: Segment) -> np.ndarray:
+        """``d_i(t)``: the segment's constant and step parts plus the sines, (R·N, 5)."""
         d = seg.d_base.copy()
         for omega, phase, a in self.sines:
             d += np.sin(omega * t + phase) * a
-        dX = np.empty_like(X)
+        return d
+
+    def _plant(self, t: float, X: np.ndarray, v: np.ndarray, u: np.ndarray, kin: Kinematics | None,
+               seg: Segment, dX: np.ndarray) -> _Forces:
+        """The plants' rates into ``dX`` (components 0, 1 and the lag's 5) under the input ``u``.
+
+        The double integrator (49) takes ``u`` through the acceleration limit; the vehicle takes the
+        feedback linearisation's τ (SPEC A3) through its actuators, plus ``τ_d = M J⁻¹ d``.
+        """
+        lin, non = slice(0, self.n_lin), slice(self.n_lin, self.rows)
+        d = self._disturbance(t, seg)
         dX[:, :, 0] = v
         u_deso = u.copy() if self.use_applied else u
-        tau = tau_applied = None
+        tau = tau_applied = jdot_nu = None
         if self.n_lin:
             u_app = self.act.saturate_u(u[lin])
             dX[lin, :, 1] = u_app + d[lin]  # (49)
             if self.use_applied:
                 u_deso[lin] = u_app
         if self.n_non:
+            eta, nu = X[non, :, 0], X[non, :, 1]
             terms = ForceTerms.of(self.nominal.params, eta, nu)
             jdot_nu = kin.dot_apply(nu)  # J̇ν, shared by the linearisation, its inverse and η̈
             tau = feedback_linearization(self.nominal, eta, nu, u[non], kin, terms, jdot_nu)
@@ -273,17 +276,29 @@ class ClosedLoop:
                 u_deso[non] = linearized_input(self.nominal, eta, nu, tau_applied, kin, terms, jdot_nu)
         if self.lag and self.n_lin:
             dX[lin, :, 5] = 0.0
-        # DESO (55)–(56): x̂̇ = A x̂ + B u − L ζ
+        return _Forces(u_deso, tau, tau_applied, jdot_nu)
+
+    def _observer(self, X: np.ndarray, u_deso: np.ndarray, zeta: np.ndarray, dX: np.ndarray) -> None:
+        """The DESO (55)–(56) into ``dX`` (components 2–4): ``x̂̇ = A x̂ + B u − L ζ``."""
         dX[:, :, 2] = X[:, :, 3] - self.l1 * zeta
         dX[:, :, 3] = X[:, :, 4] + u_deso - self.l2 * zeta
         dX[:, :, 4] = -self.l3 * zeta
         if not self.all_deso:
             # The law (101) has no observer: its rows hold their (unused) estimates constant.
             dX[:, :, 2:5] *= self.deso[:, :, None]
+
+    def rates(self, t: float, X: np.ndarray, seg: Segment, full: bool = False):
+        """``dX/dt`` at time t (and the :class:`Extras` with ``full``): law, plant, observer."""
+        kin = Kinematics(X[self.n_lin:, :, 0]) if self.n_non else None
+        v = self.velocity(X, kin)
+        u, zeta = self._law(t, X, v, seg)
+        dX = np.empty_like(X)
+        forces = self._plant(t, X, v, u, kin, seg, dX)
+        self._observer(X, forces.u_deso, zeta, dX)
         if not full:
             return dX
         eta_ddot = dX[:, :, 1]
         if self.n_non:
             eta_ddot = eta_ddot.copy()
-            eta_ddot[non] = jdot_nu + kin.apply(dX[non, :, 1])  # η̈ = J̇ν + Jν̇
-        return dX, Extras(v, u, u_deso, eta_ddot, tau, tau_applied)
+            eta_ddot[self.n_lin:] = forces.jdot_nu + kin.apply(dX[self.n_lin:, :, 1])  # η̈ = J̇ν + Jν̇
+        return dX, Extras(v, u, forces.u_deso, eta_ddot, forces.tau, forces.tau_applied)

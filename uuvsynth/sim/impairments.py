@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..certificate.events import SEND, SENSE, SENSED, Events, Links
+from ..certificate.events import SEND, SENSE, SENSED, Events, Links, Timing
 from ..graph.topology import Graph
 from ..io.scenario import CommsSettings, SensingSettings
 from .closedloop import ClosedLoop, Held
@@ -61,6 +61,31 @@ class _Fifo:
         return tuple(slot[k].copy() for slot in self.slots)
 
 
+class _Signal:
+    """One held signal, sensing or comms: sampled, in flight for a fixed lag, held by the receiver.
+
+    ``held`` is what the receivers hold: before the first delivery, the first sample (start-up hold).
+    """
+
+    def __init__(self, timing: Timing):
+        self.capacity = timing.capacity
+        self.fifo: _Fifo | None = None
+        self.held: tuple[np.ndarray, ...] | None = None
+
+    def sample(self, value: tuple[np.ndarray, ...]) -> bool:
+        """Send ``value`` on its way; True for the first sample, which the receivers hold at once."""
+        first = self.fifo is None
+        if first:
+            self.fifo = _Fifo(self.capacity, value)
+            self.held = value
+        self.fifo.push(*value)
+        return first
+
+    def arrive(self) -> tuple[np.ndarray, ...]:
+        """The oldest sample in flight, due now."""
+        return self.fifo.pop()
+
+
 class Network:
     """Held network inputs of a stacked fleet, updated at their sampling and delivery instants.
 
@@ -84,20 +109,31 @@ class Network:
         self.links = Links.of(graphs)
         self.schedule = Events.of(sensing, comms, dt, n_steps)
         self.sensing, self.comms = self.schedule.sensing, self.schedule.comms
+        self._signals = {key: _Signal(timing) for key, timing in (("sensing", self.sensing), ("comms", self.comms))
+                         if timing is not None}
         self.scale = np.array([sensing.noise] * 3 + [sensing.angle_noise] * 2)
         self.loss, self.extrapolate, self.dt = comms.loss, comms.extrapolate, dt
-        self.t_sent = self.t_ref = None  # send time of each held packet (R, links); time of the last change
+        self.t_ref = None  # time of the last change of a held input
         self.noise_rng = [stream(s, NOISE_STREAM) for s in seeds]
         self.loss_rng = [stream(s, LOSS_STREAM) for s in seeds]
-        self.sensed = self.received = None  # what the vehicles hold
-        self._fifo_s = self._fifo_c = None
         self._cache: dict[int, Held] = {}
         self.sent = self.lost = 0  # packets over the follower and leader links, for the record
         self.events = self.schedule.instants  # grid indices where a held input may change
 
     @property
     def active(self) -> bool:
-        return self.sensing is not None or self.comms is not None
+        return bool(self._signals)
+
+    @property
+    def sensed(self) -> tuple[np.ndarray, ...] | None:
+        """The held measurement: fleet positions, leader output and per-link noise at its sample."""
+        return self._signals["sensing"].held if "sensing" in self._signals else None
+
+    @property
+    def received(self) -> np.ndarray | None:
+        """The last packet received on each link, (R, links, 10): ``[p, v]`` of its sender."""
+        held = self._signals["comms"].held if "comms" in self._signals else None
+        return None if held is None else held[0]
 
     # --- sensing ---------------------------------------------------------------------------------
 
@@ -114,32 +150,32 @@ class Network:
 
     # --- communication ---------------------------------------------------------------------------
 
-    def _messages(self, X: np.ndarray, v: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _packets(self, X: np.ndarray, t: float, p0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per link, the sender's packet (follower links) or the leader's, and its send time ``t``."""
         loop = self.loop
         p_sel = np.where(loop.deso, X[:, :, 2], X[:, :, 0])
-        v_sel = np.where(loop.deso, X[:, :, 3], v)
+        v_sel = np.where(loop.deso, X[:, :, 3], loop.velocity(X))
         msg = np.concatenate([p_sel, v_sel], axis=1).reshape(loop.R, loop.n, 10)
-        leader = np.concatenate([p0, loop.leader.velocity])
-        # Per link: the sender's packet (follower links), the leader's (leader links).
-        return (np.concatenate([msg[:, self.links.send], np.broadcast_to(leader, (loop.R, self.links.pins.size, 10))],
-                               axis=1),)
+        leader = np.concatenate([p0, loop.leader.v(t)])
+        packets = np.concatenate([msg[:, self.links.send], np.broadcast_to(leader, (loop.R, self.links.pins.size, 10))],
+                                 axis=1)
+        return packets, np.full(packets.shape[:2], t)
 
-    def _deliver_packets(self, packets: np.ndarray, t_sent: float) -> None:
-        if self.loss > 0:
-            masks = np.stack([rng.random(self.links.count) >= self.loss for rng in self.loss_rng])
-            self.sent += masks.size
-            self.lost += int(masks.size - masks.sum())
-            got = masks[self.realisation][:, :, None]
-            self.received = np.where(got, packets, self.received)
-            self.t_sent = np.where(got[:, :, 0], t_sent, self.t_sent)
-        else:
-            self.received = packets
-            self.t_sent = np.full(packets.shape[:2], t_sent)
+    def _receive(self, packets: np.ndarray, t_sent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the receivers hold once ``packets`` arrive: each lost one keeps the last one received."""
+        if self.loss == 0:
+            return packets, t_sent
+        masks = np.stack([rng.random(self.links.count) >= self.loss for rng in self.loss_rng])
+        self.sent += masks.size
+        self.lost += int(masks.size - masks.sum())
+        got = masks[self.realisation][:, :, None]
+        rx, t_rx = self._signals["comms"].held
+        return np.where(got, packets, rx), np.where(got[:, :, 0], t_sent, t_rx)
 
     def _received_sum(self, mode: int) -> tuple[np.ndarray, np.ndarray]:
-        rx = self.received
+        rx, t_sent = self._signals["comms"].held
         if self.extrapolate:  # each packet predicted to the last event: p + v · (t_ref − t_sent)
-            rx = np.concatenate([rx[:, :, :5] + rx[:, :, 5:] * (self.t_ref - self.t_sent)[:, :, None], rx[:, :, 5:]],
+            rx = np.concatenate([rx[:, :, :5] + rx[:, :, 5:] * (self.t_ref - t_sent)[:, :, None], rx[:, :, 5:]],
                                 axis=2)
         both = self.links.gather(self.links.W[mode], rx)
         return both[:, :5], both[:, 5:]
@@ -148,34 +184,21 @@ class Network:
 
     def update(self, k: int, X: np.ndarray, p0: np.ndarray) -> bool:
         """Take the samples and deliveries due at grid index ``k``; True if a held input changed."""
-        changed = False
+        changed, t = False, k * self.dt
         for action in self.schedule.at(k):  # in the order of the event model
             if action == SENSE:
-                sample = self._measure(X, p0)
-                if self._fifo_s is None:
-                    self._fifo_s = _Fifo(self.sensing.capacity, sample)
-                    self.sensed = sample  # the initial measurement, until the first delivery
-                    changed = True
-                self._fifo_s.push(*sample)
+                changed |= self._signals["sensing"].sample(self._measure(X, p0))
             elif action == SENSED:
-                self.sensed = self._fifo_s.pop()
+                self._signals["sensing"].held = self._signals["sensing"].arrive()
                 changed = True
             elif action == SEND:
-                packets = self._messages(X, self.loop.velocity(X), p0)
-                packets += (np.array(k * self.dt),)  # the send time each packet carries
-                if self._fifo_c is None:
-                    self._fifo_c = _Fifo(self.comms.capacity, packets)
-                    self.received = packets[0].copy()
-                    self.t_sent = np.zeros(packets[0].shape[:2])
-                    changed = True
-                self._fifo_c.push(*packets)
+                changed |= self._signals["comms"].sample(self._packets(X, t, p0))
             else:
-                packets, t_sent = self._fifo_c.pop()
-                self._deliver_packets(packets, float(t_sent))
+                self._signals["comms"].held = self._receive(*self._signals["comms"].arrive())
                 changed = True
         if changed:
             self._cache.clear()
-            self.t_ref = k * self.dt
+            self.t_ref = t
         return changed
 
     def held(self, mode: int) -> Held | None:
