@@ -192,16 +192,18 @@ class ClosedLoop:
         self.leader = leader
 
     def apply(self, mode: int, Z: np.ndarray) -> np.ndarray:
-        """``H_σ`` of each run applied to its rows of ``Z``, shape (R·N, m)."""
+        """``H_σ`` of each run applied to its rows of ``Z``, shape (R·N, m) or (J, R·N, m)."""
         H = self.H[mode]
         if self.dense:
-            return np.matmul(H, Z.reshape(self.R, self.n, -1)).reshape(Z.shape)
-        return H @ Z
+            return np.matmul(H, Z.reshape(-1, self.n, Z.shape[-1])).reshape(Z.shape)
+        if Z.ndim == 2:
+            return H @ Z
+        return (H @ Z.transpose(1, 0, 2).reshape(Z.shape[1], -1)).reshape(Z.shape[1], Z.shape[0], -1).transpose(1, 0, 2)
 
     def velocity(self, X: np.ndarray, kin: Kinematics | None = None) -> np.ndarray:
         """Earth-frame rates ``v_i``: the double integrator's own state, ``J(η)ν`` on the vehicle."""
         if not self.n_non:
-            return X[:, :, 1]
+            return X[..., 1]
         kin = kin or Kinematics(X[self.n_lin:, :, 0])
         v_non = kin.apply(X[self.n_lin:, :, 1])
         return np.concatenate([X[:self.n_lin, :, 1], v_non]) if self.n_lin else v_non
@@ -210,14 +212,14 @@ class ClosedLoop:
         """``(e_p, e_v, ζ)``: relative position and velocity terms of the laws, and the DESO's ζ."""
         k, held = seg.mode, seg.held
         b, p0, v0 = self.b[k], self.leader.p(t), self.leader.v(t)
-        p, p_hat = X[:, :, 0], X[:, :, 2]
+        p, p_hat = X[..., 0], X[..., 2]
         p_sel = p_hat if self.all_deso else np.where(self.deso, p_hat, p)
-        v_sel = X[:, :, 3] if self.all_deso else np.where(self.deso, X[:, :, 3], v)
+        v_sel = X[..., 3] if self.all_deso else np.where(self.deso, X[..., 3], v)
         if held is None:  # ideal network: the exact relative states, now
-            HZ = self.apply(k, np.concatenate([p_sel, v_sel, p_hat - p], axis=1))
-            return HZ[:, :5] - self.Hr[k] - b * p0, HZ[:, 5:10] - b * v0, HZ[:, 10:]
+            HZ = self.apply(k, np.concatenate([p_sel, v_sel, p_hat - p], axis=-1))
+            return HZ[..., :5] - self.Hr[k] - b * p0, HZ[..., 5:10] - b * v0, HZ[..., 10:]
         need = [z for z, held_part in ((p_sel, held.rx_p), (v_sel, held.rx_v), (p, held.y)) if held_part is None]
-        HZ = iter(np.split(self.apply(k, np.concatenate(need, axis=1)), len(need), axis=1)) if need else iter(())
+        HZ = iter(np.split(self.apply(k, np.concatenate(need, axis=-1)), len(need), axis=-1)) if need else iter(())
         dt = self.dtilde[k]
         # Σ_j a_ij (q_i − q_j) + b_i (q_i − q_0) from the received q_j, q_0, or exact
         rx_p = held.rx_p if held.t_ref is None else held.rx_p + (t - held.t_ref) * held.rx_v  # predicted
@@ -232,16 +234,16 @@ class ClosedLoop:
         e_p, e_v, zeta = self._network(t, X, v, seg)
         u = self.k1 * e_p + self.k2 * e_v
         if self.all_deso:
-            u -= X[:, :, 4]
+            u -= X[..., 4]
         else:
-            u -= self.deso * X[:, :, 4]
+            u -= self.deso * X[..., 4]
         return u, zeta
 
     def _disturbance(self, t: float, seg: Segment) -> np.ndarray:
-        """``d_i(t)``: the segment's constant and step parts plus the sines, (R·N, 5)."""
-        d = seg.d_base.copy()
+        """``d_i(t)``: the segment's constant and step parts plus the sines, (R·N, 5) (or (J, R·N, 5))."""
+        d = seg.d_base
         for omega, phase, a in self.sines:
-            d += np.sin(omega * t + phase) * a
+            d = d + np.sin(omega * t + phase) * a
         return d
 
     def _plant(self, t: float, X: np.ndarray, v: np.ndarray, u: np.ndarray, kin: Kinematics | None,
@@ -253,14 +255,14 @@ class ClosedLoop:
         """
         lin, non = slice(0, self.n_lin), slice(self.n_lin, self.rows)
         d = self._disturbance(t, seg)
-        dX[:, :, 0] = v
+        dX[..., 0] = v
         u_deso = u.copy() if self.use_applied else u
         tau = tau_applied = jdot_nu = None
         if self.n_lin:
-            u_app = self.act.saturate_u(u[lin])
-            dX[lin, :, 1] = u_app + d[lin]  # (49)
+            u_app = self.act.saturate_u(u[..., lin, :])
+            dX[..., lin, :, 1] = u_app + d[..., lin, :]  # (49)
             if self.use_applied:
-                u_deso[lin] = u_app
+                u_deso[..., lin, :] = u_app
         if self.n_non:
             eta, nu = X[non, :, 0], X[non, :, 1]
             terms = ForceTerms.of(self.nominal.params, eta, nu)
@@ -275,20 +277,24 @@ class ClosedLoop:
             if self.use_applied:
                 u_deso[non] = linearized_input(self.nominal, eta, nu, tau_applied, kin, terms, jdot_nu)
         if self.lag and self.n_lin:
-            dX[lin, :, 5] = 0.0
+            dX[..., lin, :, 5] = 0.0
         return _Forces(u_deso, tau, tau_applied, jdot_nu)
 
     def _observer(self, X: np.ndarray, u_deso: np.ndarray, zeta: np.ndarray, dX: np.ndarray) -> None:
         """The DESO (55)–(56) into ``dX`` (components 2–4): ``x̂̇ = A x̂ + B u − L ζ``."""
-        dX[:, :, 2] = X[:, :, 3] - self.l1 * zeta
-        dX[:, :, 3] = X[:, :, 4] + u_deso - self.l2 * zeta
-        dX[:, :, 4] = -self.l3 * zeta
+        dX[..., 2] = X[..., 3] - self.l1 * zeta
+        dX[..., 3] = X[..., 4] + u_deso - self.l2 * zeta
+        dX[..., 4] = -self.l3 * zeta
         if not self.all_deso:
             # The law (101) has no observer: its rows hold their (unused) estimates constant.
-            dX[:, :, 2:5] *= self.deso[:, :, None]
+            dX[..., 2:5] *= self.deso[:, :, None]
 
-    def rates(self, t: float, X: np.ndarray, seg: Segment, full: bool = False):
-        """``dX/dt`` at time t (and the :class:`Extras` with ``full``): law, plant, observer."""
+    def rates(self, t, X: np.ndarray, seg: Segment, full: bool = False):
+        """``dX/dt`` at time t (and the :class:`Extras` with ``full``): law, plant, observer.
+
+        Linear-only loops also take a batch of instants of one segment: ``t`` of shape (J, 1, 1) and
+        ``X`` of shape (J, R·N, 5, K), every result then with the leading axis J (the same numbers).
+        """
         kin = Kinematics(X[self.n_lin:, :, 0]) if self.n_non else None
         v = self.velocity(X, kin)
         u, zeta = self._law(t, X, v, seg)
@@ -297,7 +303,7 @@ class ClosedLoop:
         self._observer(X, forces.u_deso, zeta, dX)
         if not full:
             return dX
-        eta_ddot = dX[:, :, 1]
+        eta_ddot = dX[..., 1]
         if self.n_non:
             eta_ddot = eta_ddot.copy()
             eta_ddot[self.n_lin:] = forces.jdot_nu + kin.apply(dX[self.n_lin:, :, 1])  # η̈ = J̇ν + Jν̇

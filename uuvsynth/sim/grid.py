@@ -30,6 +30,9 @@ class EventGrid:
         Sorted grid indices of every event (records, switches, steps, network instants, the end).
     is_sample, is_network, is_step : ndarray of bool, shape (n_steps + 1,)
         Whether index k records, may change a held network input, or switches a disturbance step on.
+    updates : ndarray of int
+        Events before the end where the right-hand side's segment may change: 0, network instants,
+        mode switches, disturbance steps. Between two of them it is constant.
     """
 
     n_steps: int
@@ -40,6 +43,7 @@ class EventGrid:
     is_sample: np.ndarray
     is_network: np.ndarray
     is_step: np.ndarray
+    updates: np.ndarray
 
     @classmethod
     def of(cls, n_steps: int, dt: float, record_every: int, modes: np.ndarray, step_at,
@@ -57,7 +61,18 @@ class EventGrid:
             flag = np.zeros(n_steps + 1, dtype=bool)
             flag[where] = True
             flags.append(flag)
-        return cls(n_steps, dt, modes, samples, events, *flags)
+        is_switch = np.zeros(n_steps + 1, dtype=bool)
+        is_switch[switches] = True
+        is_switch[0] = True
+        may_change = (is_switch | flags[1] | flags[2])[events]
+        return cls(n_steps, dt, modes, samples, events, *flags, events[may_change & (events < n_steps)])
+
+    def spans(self):
+        """``(events of the span, whether it is the last)`` from each update to the next (or the end)."""
+        bounds = np.r_[self.updates, self.n_steps]
+        lo = np.searchsorted(self.events, bounds)
+        for a, b in zip(lo[:-1], lo[1:]):
+            yield self.events[a:b + 1], self.events[b] == self.n_steps
 
     @property
     def record_times(self) -> np.ndarray:

@@ -148,33 +148,37 @@ class Recorder:
             self.arrays = {k: np.full(shape, np.nan) for k in ("p", "v", "d", "u", "nu", "tau", "tau_applied")}
             self.arrays["x_hat"] = np.empty((samples, R * n, N_DOF, 3))
 
-    def add(self, j: int, t: float, X: np.ndarray, ex: Extras) -> None:
-        loop, R, n = self.loop, self.loop.R, self.loop.n
-        p0, v0 = loop.leader.p(t), loop.leader.v(t)
-        per_run = lambda a: a.reshape(R, n, -1)  # noqa: E731
+    def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
+        """Record the instants ``t`` (J,) as records ``j, …, j + J − 1``: the states ``X``
+        ((J, R·N, 5, K), or (R·N, 5, K) for one instant) and the right-hand side's extras of the same."""
+        loop, R, n, J = self.loop, self.loop.R, self.loop.n, len(t)
+        rec = slice(j, j + J)
+        p0, v0 = loop.leader.p(t[:, None, None, None]), loop.leader.v(t[:, None, None, None])
+        per_run = lambda a: a.reshape(J, R, n, -1)  # noqa: E731
         d = ex.eta_ddot - ex.u_deso  # what the DESO has to estimate: the plant's η̈ less its input
-        self.scalar["e_p"][j] = _max_norm(per_run(X[:, :, 0] - loop.offsets) - p0)
-        self.scalar["e_v"][j] = _max_norm(per_run(ex.v) - v0)
-        self.scalar["e_d"][j] = _max_norm(per_run(d - X[:, :, 4]))
-        self.scalar["u_norm"][j] = _max_norm(per_run(ex.u))
-        self.scalar["min_distance"][j] = _closest(per_run(X[:, :, 0])[:, :, :3], p0[:3])
+        self.scalar["e_p"][rec] = _max_norm(per_run(X[..., 0] - loop.offsets) - p0)
+        self.scalar["e_v"][rec] = _max_norm(per_run(ex.v) - v0)
+        self.scalar["e_d"][rec] = _max_norm(per_run(d - X[..., 4]))
+        self.scalar["u_norm"][rec] = _max_norm(per_run(ex.u))
+        self.scalar["min_distance"][rec] = _closest(per_run(X[..., 0])[..., :3], p0[..., :3])
         lin_runs = loop.n_lin // n
         if self.act.accel_limit is not None and lin_runs:
-            u_lin = np.abs(ex.u[:loop.n_lin]).reshape(lin_runs, n, N_DOF)
-            self.sat[j, :lin_runs] = (u_lin > self.act.accel_limit).any(axis=(1, 2))
+            u_lin = np.abs(per_run(ex.u)[:, :lin_runs])
+            self.sat[rec, :lin_runs] = (u_lin > self.act.accel_limit).any(axis=(2, 3))
         if ex.tau is not None:
-            tau = np.abs(ex.tau).reshape(R - lin_runs, n, N_DOF)
-            self.tau[j, lin_runs:] = tau.max(axis=1)
-            self.tau_applied[j, lin_runs:] = np.abs(ex.tau_applied).reshape(R - lin_runs, n, N_DOF).max(axis=1)
+            tau = np.abs(ex.tau).reshape(J, R - lin_runs, n, N_DOF)
+            self.tau[rec, lin_runs:] = tau.max(axis=2)
+            self.tau_applied[rec, lin_runs:] = np.abs(ex.tau_applied).reshape(J, R - lin_runs, n, N_DOF).max(axis=2)
             if self.act.limits is not None:
-                self.sat[j, lin_runs:] = (tau > self.act.limits).any(axis=(1, 2))
+                self.sat[rec, lin_runs:] = (tau > self.act.limits).any(axis=(2, 3))
         if self.full:
-            a = self.arrays
-            a["p"][j], a["v"][j], a["d"][j], a["u"][j] = X[:, :, 0], ex.v, d, ex.u
-            a["x_hat"][j] = X[:, :, 2:5]
+            a, rows = self.arrays, (J, R * n, N_DOF)
+            a["p"][rec], a["v"][rec] = X[..., 0].reshape(rows), ex.v.reshape(rows)
+            a["d"][rec], a["u"][rec] = d.reshape(rows), ex.u.reshape(rows)
+            a["x_hat"][rec] = X[..., 2:5].reshape(rows + (3,))
             if ex.tau is not None:
-                a["nu"][j, loop.n_lin:], a["tau"][j, loop.n_lin:] = X[loop.n_lin:, :, 1], ex.tau
-                a["tau_applied"][j, loop.n_lin:] = ex.tau_applied
+                a["nu"][rec, loop.n_lin:], a["tau"][rec, loop.n_lin:] = X[None, loop.n_lin:, :, 1], ex.tau
+                a["tau_applied"][rec, loop.n_lin:] = ex.tau_applied
 
     def trajectory(self, r: int, run: Run, seed: int, t: np.ndarray, modes: np.ndarray, offsets: np.ndarray,
                    integration: Integration):
@@ -197,9 +201,9 @@ class Recorder:
 
 
 def _max_norm(a: np.ndarray) -> np.ndarray:
-    """``max_i ‖a[r, i]‖`` of each run r: (R, N, m) → (R,), the values of ``np.linalg.norm(a, axis=2).max(axis=1)``
-    without its per-call overhead (√ is monotonic and correctly rounded: √max = max √, bit for bit)."""
-    return np.sqrt(np.add.reduce(a * a, axis=2).max(axis=1))
+    """``max_i ‖a[…, r, i]‖`` of each run r: (…, R, N, m) → (…, R), the values of ``np.linalg.norm(a, axis=-1)
+    .max(axis=-1)`` without its per-call overhead (√ is monotonic and correctly rounded: √max = max √, bit for bit)."""
+    return np.sqrt(np.add.reduce(a * a, axis=-1).max(axis=-1))
 
 
 @lru_cache(maxsize=8)
@@ -208,13 +212,14 @@ def _pairs(m: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _closest(pos: np.ndarray, leader: np.ndarray) -> np.ndarray:
-    """Smallest distance between two vehicles (leader included) of each run: pos (R, N, 3) → (R,)."""
-    allpos = np.concatenate([np.broadcast_to(leader, (pos.shape[0], 1, 3)), pos], axis=1)
-    if allpos.shape[1] <= PAIRWISE_LIMIT:
-        i, j = _pairs(allpos.shape[1])
-        diff = allpos[:, i] - allpos[:, j]
-        return np.sqrt(np.add.reduce(diff * diff, axis=2).min(axis=1))  # √ is monotonic: √min = min √
+    """Smallest distance between two vehicles (leader included) of each run and instant:
+    pos (J, R, N, 3), leader (J, 1, 1, 3) → (J, R)."""
+    allpos = np.concatenate([np.broadcast_to(leader, pos.shape[:2] + (1, 3)), pos], axis=2)
+    if allpos.shape[2] <= PAIRWISE_LIMIT:
+        i, j = _pairs(allpos.shape[2])
+        diff = allpos[:, :, i] - allpos[:, :, j]
+        return np.sqrt(np.add.reduce(diff * diff, axis=3).min(axis=2))  # √ is monotonic: √min = min √
     from scipy.spatial import cKDTree
 
-    return np.array([cKDTree(x).query(x, k=2)[0][:, 1].min() for x in allpos])
+    return np.array([[cKDTree(x).query(x, k=2)[0][:, 1].min() for x in runs] for runs in allpos])
 

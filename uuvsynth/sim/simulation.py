@@ -38,6 +38,7 @@ from .integrate import EXACT_LIMIT, ROW_STEP_BUDGET, ExactLinear, StepPlan, fast
 from .leader import Leader
 from .models import NOMINAL, Plant
 from .records import Integration, Recorder, Series, Trajectory
+from .segments import Walker
 from .stepper import Guards, Stepper
 
 LARGE_FLEET = 100  # followers: from this many, an ideal linear fleet is propagated exactly (it pays)
@@ -215,29 +216,18 @@ def _integrate(sc: Scenario, steps: StepPlan, fallback: StepPlan | None, record:
         if steps.method == "exact" else None
     stepper = Stepper(loop, steps, fallback, propagator, sc.initial_state())
     guards, recorder = Guards(loop, dt, sc.where), Recorder(loop, sc.stacked, grid.samples.size, record, loop.act)
-    tell = _progress(progress, grid.n_steps)
+    walker = Walker(loop, grid, stepper, guards, recorder, _progress(progress, grid.n_steps))
     seg: Segment | None = None
-    k = j = 0
     # A diverging run overflows; that is detected and reported, so NumPy need not warn about it.
     with np.errstate(over="ignore", invalid="ignore"):
-        for e in grid.events:
-            while k < e:
-                m = min(steps.multiple, e - k)
-                stepper.across(k, m, seg)
-                k += m
-                guards.pitch(stepper.X, k)
-                tell(k)
-            if e < grid.n_steps:
-                mode = int(grid.modes[e])
-                changed = net.update(e, stepper.X, loop.leader.p(e * dt)) if grid.is_network[e] else False
-                if seg is None or changed or mode != seg.mode or grid.is_step[e]:
-                    seg = sc.segment(e, mode, net)
-                    stepper.restart()
-            if grid.is_sample[e]:
-                guards.finite(stepper.X, e)
-                stepper.k1, extras = loop.rates(e * dt, stepper.X, seg, full=True)
-                recorder.add(j, e * dt, stepper.X, extras)
-                j += 1
+        for stops, last in grid.spans():
+            e = int(stops[0])
+            mode = int(grid.modes[e])
+            changed = net.update(e, stepper.X, loop.leader.p(e * dt)) if grid.is_network[e] else False
+            if seg is None or changed or mode != seg.mode or grid.is_step[e]:
+                seg = sc.segment(e, mode, net)
+                stepper.restart()
+            walker.span(stops, seg, last)
     return recorder, stepper.error, stepper.taken
 
 

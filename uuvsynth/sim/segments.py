@@ -1,0 +1,103 @@
+"""sim — one segment of a run: from one update of the right-hand side to the next, with its records.
+
+Between two instants where the segment may change (a network event, a mode switch, a disturbance
+step) the mode, the step terms and the held network inputs are constant. :meth:`Walker.stepwise`
+crosses such a span step by step, recording at each record instant; :meth:`Walker.batched` does the
+same for a linear-only loop under exact propagation with arrays: it propagates the span, then
+evaluates the right-hand side, the limit checks and the records at all its instants at once (the
+same numbers: elementwise operations with a leading time axis). The per-instant Python overhead
+of the records and the limit checks was most of the exact path's time (docs/exact-propagation.md).
+A span where an input limit binds, or whose state is not finite, is re-done step by step, which
+falls back to RK4 or reports the breakdown exactly as it always did.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .closedloop import ClosedLoop, Extras, Segment
+from .grid import EventGrid
+from .records import Recorder
+from .stepper import Guards, Stepper
+
+BATCH_VALUES = 1 << 21  # floats of stacked states one batch may hold (16 MB): long ideal spans are cut
+
+
+class Walker:
+    """Crosses spans of a run, recording as it goes; ``j`` counts the records taken."""
+
+    def __init__(self, loop: ClosedLoop, grid: EventGrid, stepper: Stepper, guards: Guards, recorder: Recorder,
+                 tell: Callable[[int], None]):
+        self.loop, self.grid, self.stepper, self.guards, self.recorder, self.tell = \
+            loop, grid, stepper, guards, recorder, tell
+        self.j = 0
+        self.can_batch = stepper.propagator is not None and not loop.n_non
+
+    def span(self, stops: np.ndarray, seg: Segment, last: bool) -> None:
+        """From ``stops[0]`` to ``stops[-1]`` (grid indices of events, sorted) under ``seg``; the record
+        at ``stops[-1]`` only when ``last`` (otherwise the next span takes it after its update)."""
+        if not self.can_batch:
+            self.stepwise(stops, seg, last)
+            return
+        size = max(2, BATCH_VALUES // self.stepper.X.size)
+        for c in range(0, max(1, stops.size - 1), size - 1):
+            part = stops[c:c + size]
+            final = c + size >= stops.size
+            if not self.batched(part, seg, last and final):
+                self.stepwise(part, seg, last and final)
+
+    def stepwise(self, stops: np.ndarray, seg: Segment, last: bool) -> None:
+        stepper, dt, k = self.stepper, self.grid.dt, int(stops[0])
+        for e in stops:
+            while k < e:
+                m = min(stepper.steps.multiple, e - k)
+                stepper.across(k, m, seg)
+                k += m
+                self.guards.pitch(stepper.X, k)
+                self.tell(k)
+            if self.grid.is_sample[e] and (last or e != stops[-1]):
+                self.guards.finite(stepper.X, e)
+                stepper.k1, extras = self.loop.rates(e * dt, stepper.X, seg, full=True)
+                self.recorder.add(self.j, np.array([e * dt]), stepper.X, extras)
+                self.j += 1
+
+    def batched(self, stops: np.ndarray, seg: Segment, last: bool) -> bool:
+        """The span as one batch; False (nothing changed) when a limit binds or a record is not finite."""
+        stepper, dt, multiple = self.stepper, self.grid.dt, self.stepper.steps.multiple
+        ks, ms, k = [], [], int(stops[0])
+        for e in stops[1:]:
+            while k < e:
+                ks.append(k)
+                ms.append(min(multiple, e - k))
+                k += ms[-1]
+        states = [stepper.X]
+        for k, m in zip(ks, ms):
+            states.append(stepper.propagator.advance(k * dt, m * dt, states[-1], seg.mode, seg.d_base, seg.held))
+        at = np.array([int(stops[0])] + [k + m for k, m in zip(ks, ms)])
+        sample = self.grid.is_sample[at]
+        if not last:
+            sample[-1] = False
+        check = np.ones(at.size, dtype=bool) if stepper.fallback is not None else sample
+        X = np.stack(states)[check]
+        if X.shape[0]:
+            dX, extras = self.loop.rates((at[check] * dt)[:, None, None], X, seg, full=True)
+            if stepper.fallback is not None and np.any(np.abs(extras.u) > self.loop.act.accel_limit):
+                return False
+            keep = sample[check]
+            if not np.all(np.isfinite(X[keep])):
+                return False
+            if keep.any():
+                self.recorder.add(self.j, at[sample] * dt, X[keep], _rows(extras, keep))
+                self.j += int(keep.sum())
+        stepper.X, stepper.k1, stepper.taken = states[-1], None, stepper.taken + len(ks)
+        for k in at[1:]:
+            self.tell(int(k))
+        return True
+
+
+def _rows(extras: Extras, keep: np.ndarray) -> Extras:
+    """The extras of the instants ``keep`` of a batch."""
+    return Extras(*(None if a is None else a[keep] for a in
+                          (extras.v, extras.u, extras.u_deso, extras.eta_ddot, extras.tau, extras.tau_applied)))
