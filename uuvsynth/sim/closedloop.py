@@ -295,12 +295,20 @@ class ClosedLoop:
         Linear-only loops also take a batch of instants of one segment: ``t`` of shape (J, 1, 1) and
         ``X`` of shape (J, R·N, 5, K), every result then with the leading axis J (the same numbers).
         """
+        return self._evaluate(t, X, seg, full, observer=True)
+
+    def extras(self, t, X: np.ndarray, seg: Segment) -> Extras:
+        """The :class:`Extras` of :meth:`rates` alone (records and limit checks need no observer rates)."""
+        return self._evaluate(t, X, seg, True, observer=False)[1]
+
+    def _evaluate(self, t, X: np.ndarray, seg: Segment, full: bool, observer: bool):
         kin = Kinematics(X[self.n_lin:, :, 0]) if self.n_non else None
         v = self.velocity(X, kin)
         u, zeta = self._law(t, X, v, seg)
         dX = np.empty_like(X)
         forces = self._plant(t, X, v, u, kin, seg, dX)
-        self._observer(X, forces.u_deso, zeta, dX)
+        if observer:
+            self._observer(X, forces.u_deso, zeta, dX)
         if not full:
             return dX
         eta_ddot = dX[..., 1]

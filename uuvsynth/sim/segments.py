@@ -80,24 +80,26 @@ class Walker:
         if not last:
             sample[-1] = False
         check = np.ones(at.size, dtype=bool) if stepper.fallback is not None else sample
-        X = np.stack(states)[check]
-        if X.shape[0]:
-            dX, extras = self.loop.rates((at[check] * dt)[:, None, None], X, seg, full=True)
+        if check.any():
+            X = np.stack(states) if check.all() else np.stack([x for x, c in zip(states, check) if c])
+            extras = self.loop.extras((at[check] * dt)[:, None, None], X, seg)
             if stepper.fallback is not None and np.any(np.abs(extras.u) > self.loop.act.accel_limit):
                 return False
-            keep = sample[check]
-            if not np.all(np.isfinite(X[keep])):
+            if not np.isfinite(X).all():  # a non-finite state stays so: the walk reports where it began
                 return False
-            if keep.any():
+            keep = np.flatnonzero(sample[check])
+            if keep.size:
+                if keep[-1] - keep[0] + 1 == keep.size:  # consecutive instants (the usual case): views, no copies
+                    keep = slice(keep[0], keep[-1] + 1)
                 self.recorder.add(self.j, at[sample] * dt, X[keep], _rows(extras, keep))
-                self.j += int(keep.sum())
+                self.j += int(sample.sum())
         stepper.X, stepper.k1, stepper.taken = states[-1], None, stepper.taken + len(ks)
         for k in at[1:]:
             self.tell(int(k))
         return True
 
 
-def _rows(extras: Extras, keep: np.ndarray) -> Extras:
+def _rows(extras: Extras, keep) -> Extras:
     """The extras of the instants ``keep`` of a batch."""
-    return Extras(*(None if a is None else a[keep] for a in
-                          (extras.v, extras.u, extras.u_deso, extras.eta_ddot, extras.tau, extras.tau_applied)))
+    parts = (extras.v, extras.u, extras.u_deso, extras.eta_ddot, extras.tau, extras.tau_applied)
+    return Extras(*(None if a is None else a[keep] for a in parts))
