@@ -7,10 +7,11 @@ stepper (:class:`Stepper`) crosses each interval between events and lands exactl
 — RK4, or exact propagation of the linear rows (too stiff for RK4 at ``dt``, an impaired network,
 a large fleet; RK4 for a step where an input limit binds) — while the guards (:class:`Guards`)
 stop a run that breaks down and the recorder (:class:`Recorder`) takes the measures at each
-record instant. A breakdown under RK4 is confirmed at a step ``CONFIRM_FACTOR`` times smaller
-before it is reported as the plant's. Within a segment the active mode, the step terms of the
-disturbance and the held network inputs are those of its first instant, so nothing is smeared
-across RK4 stages.
+record instant; the walker (:class:`Walker`) crosses each span between two updates of the
+segment, in one batch of arrays on the linear exact path. A breakdown under RK4 is confirmed at a
+step ``CONFIRM_FACTOR`` times smaller before it is reported as the plant's. Within a segment the
+active mode, the step terms of the disturbance and the held network inputs are those of its first
+instant, so nothing is smeared across RK4 stages.
 """
 
 from __future__ import annotations
