@@ -56,16 +56,10 @@ class EventGrid:
         net = np.zeros(0, dtype=np.int64) if network_events is None else network_events
         steps = np.array(sorted(step_at), dtype=np.int64)
         events = np.unique(np.concatenate([samples, switches, steps, net, [n_steps]]).astype(np.int64))
-        flags = []
-        for where in (samples, net, steps):
-            flag = np.zeros(n_steps + 1, dtype=bool)
-            flag[where] = True
-            flags.append(flag)
-        is_switch = np.zeros(n_steps + 1, dtype=bool)
-        is_switch[switches] = True
-        is_switch[0] = True
-        may_change = (is_switch | flags[1] | flags[2])[events]
-        return cls(n_steps, dt, modes, samples, events, *flags, events[may_change & (events < n_steps)])
+        is_sample, is_network, is_step = (_flags(n_steps, where) for where in (samples, net, steps))
+        first = _flags(n_steps, np.r_[0, switches])  # the start, and every switch of the mode
+        may_change = (first | is_network | is_step)[events] & (events < n_steps)
+        return cls(n_steps, dt, modes, samples, events, is_sample, is_network, is_step, events[may_change])
 
     def spans(self):
         """``(events of the span, whether it is the last)`` from each update to the next (or the end)."""
@@ -83,3 +77,10 @@ class EventGrid:
     def record_modes(self) -> np.ndarray:
         """Active mode at each record, shape (S,) (the last step's at the end)."""
         return self.modes[np.minimum(self.samples, self.n_steps - 1)]
+
+
+def _flags(n_steps: int, where: np.ndarray) -> np.ndarray:
+    """Boolean over the grid indices 0…n_steps, true at ``where``."""
+    flag = np.zeros(n_steps + 1, dtype=bool)
+    flag[where] = True
+    return flag
