@@ -51,4 +51,6 @@ verify:
   comms: {rate: 5, delay: 0.2, loss: 0.05, extrapolate: true}
   actuators: {preset: bluerov2-heavy}
   min_pass_rate: 0.95   # with --runs N: the share of seeded realisations that must pass
-  thresholds: {e_p: 0.5, e_v: 0.1, e_d: 0.05, baseline_ratio: 0, saturation_fraction: 0.25}
+  # What the design achieves (50 seeds, both models: e_p median 0.055 m, p95 0.090 m; e_v p95 0.026 m/s;
+  # e_d ≤ 0.0014; saturated ≤ 0.4 % of a run), not the 0.5 m an operator would accept.
+  thresholds: {e_p: 0.1, e_v: 0.05, e_d: 0.005, baseline_ratio: 0, saturation_fraction: 0.02}

@@ -78,3 +78,17 @@ def test_remus100_scenario_fails_and_names_the_fins(tmp_path, cli):
     line = r.stderr.strip()
     assert "\n" not in line and "Traceback" not in r.output
     assert "peak input" in line and ("sway (Y" in line or "heave (Z" in line), line
+
+
+@pytest.mark.slow
+def test_design_reproduces_the_shipped_gains():
+    """The search is deterministic: the file's design gives the shipped gains (to the rounding of a
+    re-run on another machine: the LMI candidates' solver output, the pole family's closed forms)."""
+    from uuvsynth.study.netdesign import design_for_network
+
+    top = uuvsynth.load_topology(REALISTIC)
+    d = design_for_network(top, budget=math.inf)
+    shipped = json.loads(GAINS.read_text())
+    assert d.chosen.params == pytest.approx({k: shipped["design"][k] for k in d.chosen.params}, rel=1e-12)
+    assert np.allclose(d.gains.L_s, shipped["observer"]["L_s"], rtol=1e-12, atol=0)
+    assert np.allclose(d.gains.K_s, shipped["controller"]["K_s"], rtol=1e-12, atol=0)

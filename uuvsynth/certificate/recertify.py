@@ -15,6 +15,9 @@ A gains file's own ``certified`` flag is never trusted: it is compared with this
 design-time certificate (:mod:`uuvsynth.certificate.checks`) adds the LMI residuals to the same checks.
 :func:`certify_gains` batches many small topologies: their structure matrices are stacked, so
 spectra, components and decays are a handful of array operations for all of them at once.
+
+Somewhat over 400 lines, a quarter of them docstrings: the single and the batched routes share their
+helpers here, and splitting them would put the two halves of one verdict in two modules.
 """
 
 from __future__ import annotations

@@ -6,6 +6,9 @@ start, and the impairments of a real acoustic network and real actuators — sam
 delayed lossy communication and actuator limits. Everything here only records what was asked; the
 stages that simulate it are :mod:`uuvsynth.sim.actuators`, :mod:`uuvsynth.sim.impairments` and
 :mod:`uuvsynth.sim.simulation`. Every impairment is off by default, so the paper's scenario is unchanged.
+
+Somewhat over 400 lines, a fifth of them docstrings: one dataclass per YAML mapping and its reader, kept
+together so that a key's type, default and validation are read in one place.
 """
 
 from __future__ import annotations

@@ -63,6 +63,9 @@ to the best of them while one improves, at most ``REFINE_MOVES`` times. The chos
 therefore at least as good as each of its neighbours at the finest step (and as every grid point).
 The budget (``design.budget``, s) stops the search earlier; it then says so, and the result is the
 best of what was run.
+
+About 450 lines, 130 of them the docstrings that derive the search; the search is one story, read
+at once.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ import numpy as np
 from uuvsynth.io.scenario import LeaderSettings
 from uuvsynth.sim.leader import Leader
 
-SIM = pathlib.Path(__file__).resolve().parents[1] / "uuvsynth" / "sim"
+SIM = pathlib.Path(__file__).resolve().parents[2] / "uuvsynth" / "sim"
 
 
 def test_velocity_and_acceleration_are_the_derivatives_of_the_output():

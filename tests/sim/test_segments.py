@@ -20,7 +20,7 @@ from uuvsynth.lmi.channel import Gains
 from uuvsynth.sim import segments
 from uuvsynth.sim.simulation import Run, simulate_runs
 
-from conftest import DATA
+from helpers import DATA
 
 REALISTIC = DATA.parent.parent / "configs" / "paper_switching_realistic.yaml"
 RUNS = (Run("linear", "deso"), Run("linear", "baseline"))
