@@ -14,7 +14,7 @@
 # (a few mm/s², part of it varying over 63 s). 120 s.
 #
 # The gains come from design.for_network: the search for gains the network certificate accepts
-# with the least predicted e_p. `uuvsynth design` runs it (about a minute or two on one core);
+# with the least predicted e_p. `uuvsynth design` runs it (about 20 s on the two-core machine);
 # configs/paper_switching_realistic.gains.json holds its result, so
 #   uuvsynth verify configs/paper_switching_realistic.yaml --gains configs/paper_switching_realistic.gains.json --runs 50
 # checks the shipped gains without searching again.

@@ -1,6 +1,10 @@
 # The paper's switching set (paper_switching.yaml) flown as real REMUS 100-class vehicles would fly
 # it: relative positions sensed acoustically, estimates exchanged over an acoustic modem, the fins
-# and propeller of a REMUS 100. See README, "Verifying for real vehicles".
+# and propeller of a REMUS 100. See docs/verification.md, "Verifying for real vehicles". It fails, and
+# says why: its network certificate (ρ_net 1.003 per 2 s: packets used as received) and verify (the fins).
+# configs/paper_switching_realistic.yaml flies the same scenario with timestamped packets, gains designed
+# for the network and fully actuated vehicles, and passes; examples/network_design/remus100.yaml shows
+# that no gains the network keeps stable stay within these fins.
 #
 # Network, plausible for a small acoustic fleet: relative positions (USBL / two-way ranging) at
 # 10 Hz with 2 cm (1σ) noise and 0.003 rad on the angles, 0.1 s old when used; estimates broadcast
@@ -12,7 +16,7 @@
 # followers keep a V formation 5–10 m behind it, start within 0.2 m of their slots, and feel a weak
 # current (a few mm/s²). 120 s. Thresholds are operational ones for acoustic formation keeping.
 schema: uuvsynth/topology/1
-name: paper-switching-realistic
+name: paper-switching-remus100
 followers: [F1, F2, F3, F4]
 modes:
   G1: {edges: [[F1, F2], [F2, F3], [F3, F4]], leader: [F1]}
@@ -30,7 +34,7 @@ formation:            # [x, y, z, theta, psi] behind the leader, m and rad
   F4: [-10, -10, 0, 0, 0]
 design:
   # The lowest-bandwidth design of the method: no decay margin (paper-strict) and a small γ. Faster
-  # observers amplify the sensing noise and go unstable on held, late estimates (README table).
+  # observers amplify the sensing noise and go unstable on held, late estimates (docs/verification.md).
   paper_strict: true
   gamma: 0.01
 verify:

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 from scipy.linalg import expm
 
 import uuvsynth
@@ -167,3 +168,18 @@ def test_no_certified_candidate_exits_1_naming_the_binding_constraint(tmp_path, 
     assert r.exit_code == 1, r.output
     assert len(r.stderr.strip().splitlines()) == 1 and "ρ_net" in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("actuators", [True, False], ids=["limits", "no limits"])
+def test_a_budget_spent_before_any_run_says_so(actuators, tmp_path, cli):
+    """Exit 1, one line naming the budget — not a peak-input reason nothing was measured for."""
+    doc = yaml.safe_load(SMALL.read_text())
+    if not actuators:
+        doc["verify"].pop("actuators", None)
+    path = tmp_path / "small.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "g.json"
+    r = cli("design", path, "--budget", "0", "-o", out)
+    assert r.exit_code == 1 and not out.exists(), r.output
+    line = r.stderr.strip()
+    assert "\n" not in line and "budget" in line and "peak input" not in line and "Traceback" not in r.output

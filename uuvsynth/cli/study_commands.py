@@ -79,8 +79,7 @@ Examples:
   uuvsynth verify configs/paper_switching.yaml --gains paper_switching.gains.yaml --plots plots/
   uuvsynth verify configs/paper_switching.yaml --sensing-rate 10 --noise 0.05 --delay 0.3 --loss 0.1
   uuvsynth verify configs/paper_switching_remus100.yaml --actuators none      # acoustic network, unlimited thrust
-  uuvsynth verify configs/paper_switching_realistic.yaml \
-      --gains configs/paper_switching_realistic.gains.json --runs 50           # gains designed for the network
+  uuvsynth verify configs/paper_switching_realistic.yaml --gains configs/paper_switching_realistic.gains.json --runs 50
   uuvsynth verify configs/ring8.yaml --model linear --duration 10 --json
   uuvsynth verify configs/paper_fixed.yaml --uncertainty 3 --no-baseline --save run.npz""")
 @click.argument("topology", type=click.Path(dir_okay=False))

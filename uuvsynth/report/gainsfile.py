@@ -76,7 +76,8 @@ def network_search_document(d: NetworkDesign) -> dict:
     from ..study.netdesign import EXCEED
 
     return {
-        "objective": "predicted e_p = noise RMS (periodic Lyapunov) + e_p of the noise-free linear run",
+        "objective": "predicted e_p = noise RMS (periodic Lyapunov) + the worst e_p of the noise-free linear "
+                     "run's second half",
         "constraints": {"rho_net_max": d.rho_max, "peak_input_limit": None if d.limit is None else list(d.limit),
                         "sigmas": None if d.chosen is None else d.chosen.sigmas, "exceed_per_run": EXCEED},
         "budget_s": d.budget, "seconds": d.seconds, "complete": d.complete,

@@ -94,6 +94,8 @@ def apply(H, g: float, coefficients: np.ndarray, Z: np.ndarray, block: int = 16)
     m, _, r = coefficients.shape
     flat = Z.reshape(n * P, q)
     active = np.flatnonzero(np.any(flat != 0, axis=0))  # inputs absent from this step cost nothing
+    if active.size == 0:  # a zero state and no input stay zero
+        return np.zeros((n, P, r))
     flat, coefficients = flat[:, active], coefficients[:, active]
     b1, b2 = np.zeros((n, P * r)), np.zeros((n, P * r))
     for top in range(m - 1, 0, -block):

@@ -36,7 +36,8 @@ class Leader:
 
     def v(self, t) -> np.ndarray:
         """Rate ``ṗ_0(t)`` (m/s, rad/s), read-only."""
-        return np.broadcast_to(self.velocity, np.shape(t)[:-1] + self.velocity.shape) if np.ndim(t) else self.velocity
+        return np.broadcast_to(self.velocity, np.shape(t)[:-1] + self.velocity.shape) if np.ndim(t) \
+            else self.velocity.copy()
 
     def a(self, t) -> np.ndarray:
         """Acceleration ``p̈_0(t)`` (m/s², rad/s²): zero for a constant velocity."""

@@ -88,9 +88,9 @@ LMI_GAMMA = 0.01
 CONTRACTION = 0.01  # the error must shrink at least this much over verify.duration
 EXCEED = 0.01  # probability per run that the noise-driven input passes its bound (union bound)
 COARSEN = (10, 5, 4, 2)  # step multiples tried for the deterministic run
-COARSE_MAX = 0.02  # s: its largest step (RK4 on loops whose fastest poles, at λ_max, are ~10 1/s)
+COARSE_MAX = 0.02  # s: its largest step (RK4 where a step must be, on loops whose fastest poles are ~10 1/s)
 REFINE = (2 ** 0.25,)  # the refinement's step factors on (a, c), finer than the grid's √2
-REFINE_MOVES = 6  # moves per step at most
+REFINE_MOVES = 12  # moves per step at most (a search stopped by it says so: complete = False)
 DOF = ("X", "Y", "Z", "M", "N")
 MOTION = ("surge", "sway", "heave", "pitch", "yaw")  # what each DOF's force or moment drives
 
@@ -128,11 +128,11 @@ class Candidate:
     def objective(self) -> float:
         return math.inf if self.e_p is None else self.noise + self.e_p
 
-    sigmas: float = 3.0  # k of the bound k σ_u + deterministic peak
+    sigmas: float | None = None  # k of the bound k σ_u + deterministic peak (set when screened)
 
     @property
     def peak(self) -> np.ndarray | None:
-        if self.det_peak is None:
+        if self.det_peak is None or self.sigmas is None:
             return None
         return self.sigmas * np.asarray(self.u_sd) + np.asarray(self.det_peak)
 
@@ -345,16 +345,18 @@ def _grid(search: _Search, analysis) -> list[Candidate]:
 
 
 def _refine(search: _Search, analysis, cands: list[Candidate]) -> list[Candidate]:
-    """Hill-climb the pole family from the grid's best on the finer steps ``REFINE`` (module docstring):
-    move to the best of the 8 neighbours while one improves, at most ``REFINE_MOVES`` times per step."""
+    """Hill-climb the pole family from its best grid point on the finer steps ``REFINE`` (module docstring):
+    move to the best of the 8 neighbours while one improves. Should ``REFINE_MOVES`` moves not reach a
+    point no neighbour beats, the search is marked incomplete."""
     def key(c: Candidate) -> tuple[float, float]:
         return round(c.params["observer_pole"], 12), round(c.params["controller_pole"], 12)
 
     seen = {key(c) for c in cands if c.family == "poles"}
-    best = min((c for c in cands if c.status == "ok"), key=lambda c: c.objective, default=None)
+    best = min((c for c in cands if c.status == "ok" and c.family == "poles"), key=lambda c: c.objective,
+               default=None)
     for step in REFINE:
-        for _ in range(REFINE_MOVES):
-            if best is None or best.family != "poles":
+        for moves in range(REFINE_MOVES + 1):
+            if best is None:
                 return cands
             a, b = best.params["observer_pole"], best.params["controller_pole"]
             new = [_pole_candidate(analysis, a * step ** i, b * step ** j) for i in (-1, 0, 1) for j in (-1, 0, 1)
@@ -367,6 +369,8 @@ def _refine(search: _Search, analysis, cands: list[Candidate]) -> list[Candidate
             if winner is None:
                 break
             best = winner
+            if moves == REFINE_MOVES:
+                search.complete = False
     return cands
 
 
@@ -388,6 +392,7 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     """
     from ..certificate.events import hyper_period
     from ..certificate.netcert import HYPERPERIOD_LIMIT, network_certificate, network_margins
+    from ..certificate.netperiod import _too_long
     from ..graph.spectra import analyze, check_assumptions
 
     s = topology.verify
@@ -401,7 +406,9 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     if analysis is None:
         analysis = analyze(topology)
         check_assumptions(analysis)
-    steps, _ = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
+    steps, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
+    if not steps:
+        raise _too_long(topology, s, parts)
     period = steps * s.dt
     search = _Search(topology, analysis.graphs, CONTRACTION ** (period / s.duration), _limit(topology),
                      sigmas(topology), _quiet(topology), start, budget)
@@ -426,6 +433,8 @@ def _binding(topology, cands, rho_max: float, period: float, limit) -> str:
     s = topology.verify
     src, net = topology.source, describe(s.sensing, s.comms)
     rhos = [c.rho for c in cands if c.rho is not None]
+    if any(c.status == "budget" for c in cands) and not any(c.e_p is not None for c in cands):
+        return f"{src}: the search's budget ran out before any candidate was run; raise design.budget (or --budget)"
     if not any(c.status != "not certified" for c in cands):
         return f"{src}: no gains of the search pass the certificate from the numbers"
     if not rhos or min(rhos) >= 1:
@@ -436,16 +445,15 @@ def _binding(topology, cands, rho_max: float, period: float, limit) -> str:
         return (f"{src}: no gains contract the error 100-fold over verify.duration = {s.duration:g} s: that needs "
                 f"ρ_net ≤ {rho_max:.4g} per {period:g} s, the least found is {min(rhos):.4g}; lengthen "
                 "verify.duration or improve the network")
-    peaks = [(c.peak if c.peak is not None else c.sigmas * np.asarray(c.u_sd)) / limit for c in cands
-             if c.u_sd is not None]
+    unrun = sum(c.status == "budget" for c in cands)
+    late = f" ({unrun} candidates not run: the budget ran out; raise design.budget)" if unrun else ""
+    failed = [c for c in cands if c.status == "peak"]
+    if limit is None or not failed:
+        return f"{src}: no candidate of the search meets the constraints{late}"
+    peaks = [(c.peak if c.peak is not None else c.sigmas * np.asarray(c.u_sd)) / limit for c in failed]
     worst = min(peaks, key=lambda r: r.max())
     k = int(np.argmax(worst))
     unit = " m/s²" if k < 3 else " rad/s²"
     return (f"{src}: no certified gains keep the peak input within the actuators' limit: the best reaches "
             f"{worst[k]:.3g}× the limit on {MOTION[k]} ({DOF[k]}: {worst[k] * limit[k]:.3g} of {limit[k]:.3g}{unit}); "
-            "relax verify.start or the disturbance, or choose stronger actuators")
-
-
-# --------------------------------------------------------------------------------------------------
-# Documents
-# --------------------------------------------------------------------------------------------------
+            f"relax verify.start or the disturbance, or choose stronger actuators{late}")
