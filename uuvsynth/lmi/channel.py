@@ -114,9 +114,17 @@ def _cubic_max_real(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
         f_trial = ((trial + a) * trial + b) * trial + c
         better = np.abs(f_trial) < np.abs(f)
         r, f = np.where(better, trial, r), np.where(better, f_trial, f)
-    # The other two roots solve s² + (a + r) s + (b + r (a + r)) = 0 (synthetic division by s − r).
-    beta = a + r
-    return np.maximum(r, _quadratic_max_real(beta, b + r * beta))
+    # The other two roots solve s² + β s + γ = 0 with a = β − r, b = γ − rβ, c = −rγ (division by s − r):
+    # β = a + r, γ = b + rβ, unless r dominates them (|r|³ > 8|c|, so |r| > 2√|γ|): then a + r cancels,
+    # losing |a|/|β| of β's digits (1e-10 relative for a pair at −1e-3 beside a root at −1e4), and
+    # Vieta's γ = −c/r, β = (γ − b)/r keep them.
+    beta, gamma = a + r, b + r * (a + r)
+    dominant = np.abs(r) ** 3 > 8 * np.abs(c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g_v = -c / np.where(dominant, r, 1.0)
+        beta = np.where(dominant, (g_v - b) / np.where(dominant, r, 1.0), beta)
+        gamma = np.where(dominant, g_v, gamma)
+    return np.maximum(r, _quadratic_max_real(beta, gamma))
 
 
 def _quadratic_max_real(b: np.ndarray, c: np.ndarray) -> np.ndarray:
