@@ -242,7 +242,7 @@ def test_recertifying_imports_neither_cvxpy_nor_scipy(paper_gains):
 
 
 @pytest.mark.parametrize("big, re, im", [(-1e3, -1e-3, 2e-3), (-1e4, -1e-3, 1e-3), (-1e5, -1e-2, 5e-3),
-                                         (-50.0, -0.01, 0.02), (-2e3, -0.3, 0.0)])
+                                         (-50.0, -0.01, 0.02), (-2e3, -0.3, 0.1)])
 def test_closed_form_decay_keeps_a_slow_pair_beside_a_dominant_root(big, re, im):
     """A slow pair (or root) beside a fast root: the deflated quadratic must not lose the pair to the
     cancellation in ``a + r`` (it lost |a|/|β| of its digits). Exact roots, coefficients from exact
@@ -255,6 +255,7 @@ def test_closed_form_decay_keeps_a_slow_pair_beside_a_dominant_root(big, re, im)
     a, b, c = (float(v) for v in (b2 - r, g - r * b2, -r * g))
     s = complex(re, im)
     dp = abs(3 * s * s + 2 * a * s + b)
+    assert dp > 0  # a simple root: a multiple one has no such condition number
     tol = 8 * np.finfo(float).eps * (abs(a) * abs(s) ** 2 + abs(b) * abs(s) + abs(c)) / dp
     lam = 1.0  # observer_decay(L, λ) is the cubic s³ + λl1 s² + λl2 s + λl3
     assert abs(-observer_decay(np.array([a, b, c]), np.array([lam]))[0] - re) <= tol
