@@ -183,3 +183,11 @@ def test_a_budget_spent_before_any_run_says_so(actuators, tmp_path, cli):
     assert r.exit_code == 1 and not out.exists(), r.output
     line = r.stderr.strip()
     assert "\n" not in line and "budget" in line and "peak input" not in line and "Traceback" not in r.output
+
+
+def test_for_network_with_a_hyper_period_over_the_limit_is_exit_2(tmp_path, cli):
+    out = tmp_path / "g.json"
+    r = cli("design", BAD / "comms_rate_hyperperiod.yaml", "--for-network", "-o", out)
+    assert r.exit_code == 2 and not out.exists(), r.output
+    line = r.stderr.strip()
+    assert "\n" not in line and "verify.comms.rate" in line and "Traceback" not in r.output
