@@ -43,11 +43,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..lmi.channel import Gains
-from .events import hyper_period
 from .netloss import mean_square_radius
 from .netmargins import MARGIN_STEP, Margin, network_margins
 from .netnoise import predicted_noise
-from .netperiod import BUDGET, DENSE_LIFTED, HYPERPERIOD_LIMIT, Radius, law_radius
+from .netperiod import BUDGET, DENSE_LIFTED, HYPERPERIOD_LIMIT, Radius, certified_period, law_radius
 
 # The certificate's API, wherever each piece is defined (a tuning constant is read, and patched, in its module).
 __all__ = ["HYPERPERIOD_LIMIT", "MARGIN_STEP", "NOTE_NOISE", "NOTE_SATURATION", "Margin", "NetworkCertificate",
@@ -164,7 +163,7 @@ def network_certificate(topology, graphs, gains: Gains, settings=None, *, budget
     small = radii["deso"].size <= DENSE_LIFTED
     radii["baseline"] = law_radius(topology, graphs, gains, s, "baseline", budget=budget) if (
         "baseline" in laws and small) else Radius(None, "not computed" + ("" if small else " (large lifted state)"), 0)
-    period, _ = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
+    period = certified_period(topology, s)
     stable = radii["deso"].stable  # a loop that diverges without noise or loss needs neither
     predicted = predicted_noise(topology, graphs, gains, s) if stable else None
     mean_square = mean_square_radius(topology, graphs, gains, s) if stable else None

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..lmi.channel import Gains
-from .events import SEND, SENSE, SENSED, hyper_period
+from .events import SEND, SENSE, SENSED
 from .netmodel import DENSE_FLOW, _dense, _links, _Model
-from .netperiod import HYPERPERIOD_LIMIT, _arpack, _too_long, _Window, _window
+from .netperiod import _arpack, _Window, _window, certified_period
 
 MEAN_SQUARE_LIMIT = 400  # lifted states up to which the second-moment map (their square) is computed
 MEAN_SQUARE_BUDGET = 5.0  # s for ARPACK on the second-moment map
@@ -106,9 +106,7 @@ def mean_square_radius(topology, graphs, gains: Gains, settings=None, budget: fl
     s = settings or topology.verify
     if s.comms.ideal or not s.comms.loss:
         return None
-    period, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
-    if not period:
-        raise _too_long(topology, s, parts)
+    period = certified_period(topology, s)
     window = _window(topology, s.sensing, s.comms, s.dt, period)
     model = _Model(tuple(graphs), _links(graphs), gains, "deso", not s.sensing.ideal, True, s.comms.extrapolate,
                    per_link=True)

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..lmi.channel import Gains
-from .events import hyper_period
 from .netmodel import DENSE_FLOW, _links, _Model
-from .netperiod import DENSE_LIFTED, HYPERPERIOD_LIMIT, _PeriodMap, _too_long, _window
+from .netperiod import DENSE_LIFTED, _PeriodMap, _window, certified_period
 
 OBSERVE_POINTS = 4  # points per event interval at which the periodic covariance is averaged
 
@@ -32,9 +31,7 @@ def predicted_noise(topology, graphs, gains: Gains, settings=None) -> dict | Non
         return None
     from scipy.linalg import solve_discrete_lyapunov
 
-    period, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
-    if not period:
-        raise _too_long(topology, s, parts)
+    period = certified_period(topology, s)
     window = _window(topology, s.sensing, s.comms, s.dt, period)
     model = _Model(tuple(graphs), _links(graphs), gains, "deso", True, not s.comms.ideal,
                    s.comms.extrapolate, noise=True)

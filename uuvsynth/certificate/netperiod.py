@@ -217,6 +217,21 @@ def _too_long(topology, settings, parts: dict) -> ConfigError:
         f"rates near {rate:g} Hz that fit: " + ", ".join(f"{r:.10g}" for r in sorted(near)) + " Hz")
 
 
+def certified_period(topology, settings) -> int:
+    """Steps of the hyper-period of ``settings``' network on its grid (``events.hyper_period``).
+
+    Raises
+    ------
+    ConfigError
+        It exceeds ``HYPERPERIOD_LIMIT`` steps: one line naming the key and the rates that would fit.
+    """
+    s = settings
+    period, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
+    if not period:
+        raise _too_long(topology, s, parts)
+    return period
+
+
 def law_radius(topology, graphs, gains: Gains, settings, law: str = "deso", *, budget: float = BUDGET,
                model: _Model | None = None) -> Radius:
     """ρ of one law's linear closed loop over one hyper-period of ``settings``' network (any, ideal
@@ -232,10 +247,7 @@ def law_radius(topology, graphs, gains: Gains, settings, law: str = "deso", *, b
     s = settings
     if topology.schedule is not None and topology.schedule.order == "random":
         return Radius(None, "undecided: a random-order schedule has no period (verify's Monte-Carlo covers it)", 0)
-    period, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
-    if not period:
-        raise _too_long(topology, s, parts)
-    window = _window(topology, s.sensing, s.comms, s.dt, period)
+    window = _window(topology, s.sensing, s.comms, s.dt, certified_period(topology, s))
     model = model or _model(graphs, gains, law, s)
     return _radius(_PeriodMap(model, window, s.dt), budget)
 

@@ -390,9 +390,8 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     ConfigError
         The file declares no network, or a negative budget.
     """
-    from ..certificate.events import hyper_period
-    from ..certificate.netcert import HYPERPERIOD_LIMIT, network_certificate, network_margins
-    from ..certificate.netperiod import _too_long
+    from ..certificate.netcert import network_certificate, network_margins
+    from ..certificate.netperiod import certified_period
     from ..graph.spectra import analyze, check_assumptions
 
     s = topology.verify
@@ -406,10 +405,7 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     if analysis is None:
         analysis = analyze(topology)
         check_assumptions(analysis)
-    steps, parts = hyper_period(topology, s.sensing, s.comms, s.dt, HYPERPERIOD_LIMIT)
-    if not steps:
-        raise _too_long(topology, s, parts)
-    period = steps * s.dt
+    period = certified_period(topology, s) * s.dt
     search = _Search(topology, analysis.graphs, CONTRACTION ** (period / s.duration), _limit(topology),
                      sigmas(topology), _quiet(topology), start, budget)
     cands = _refine(search, analysis, _grid(search, analysis))
