@@ -133,6 +133,9 @@ class ObtainedGains:
         certificate recomputed from its numbers when an analysis was given (else None).
     warnings : tuple of str
         A gains file whose own verdict differs from the recomputed one.
+    network : NetworkCertificate or None
+        The network certificate on the file's own network, when obtaining computed it (the design's,
+        or the one the file's verdict was compared with); :func:`flown_verdict` reuses it.
     """
 
     deployed: Deployed
@@ -140,6 +143,7 @@ class ObtainedGains:
     path: str | None = None
     idealised: bool | None = None
     warnings: tuple[str, ...] = ()
+    network: NetworkCertificate | None = None
 
     @property
     def gains(self) -> Gains:
@@ -180,14 +184,18 @@ def obtain_gains(topology: Topology, gains_path: str | Path | None = None, *, an
         from .design import design  # cvxpy only when designing
 
         d = design(topology)
-        return ObtainedGains(d.deployed(source), design=d, idealised=all(c.passed for c in d.certificate.checks))
+        net = d.certificate.network
+        return ObtainedGains(d.deployed(source), design=d, idealised=all(c.passed for c in d.certificate.checks),
+                             network=None if net is None else replace(net, margins=None))
     path = str(gains_path)
     deployed = load_gains(path, topology) if same_topology else read_gains(path).deployed
     if analysis is None:
         return ObtainedGains(deployed, path=path)
     base = certify_analysis(analysis, deployed)  # from the numbers, never the file's flag
-    note = recorded_mismatch(deployed, with_network(base, topology, deployed.gains, analysis.graphs).certified)
-    return ObtainedGains(deployed, path=path, idealised=base.certified, warnings=(note,) if note else ())
+    flown = with_network(base, topology, deployed.gains, analysis.graphs)
+    note = recorded_mismatch(deployed, flown.certified)
+    return ObtainedGains(deployed, path=path, idealised=base.certified, warnings=(note,) if note else (),
+                         network=flown.network)
 
 
 @dataclass(frozen=True)
@@ -208,10 +216,16 @@ class FlownVerdict:
 
 def flown_verdict(topology: Topology, analysis: Analysis, obtained: ObtainedGains,
                   settings: VerifySettings) -> FlownVerdict:
-    """The certificate of ``obtained`` gains (obtained with ``analysis``) for the scenario ``settings``."""
+    """The certificate of ``obtained`` gains (obtained with ``analysis``) for the scenario ``settings``:
+    the network certificate computed while obtaining them when ``settings`` fly the file's own network
+    (it depends on the sensing, the comms and the grid alone), else one for the network flown."""
     from ..certificate.netcert import network_certificate
 
-    network = network_certificate(topology, analysis.graphs, obtained.gains, settings)
+    s, own = settings, topology.verify
+    if obtained.network is not None and (s.sensing, s.comms, s.dt) == (own.sensing, own.comms, own.dt):
+        network = obtained.network
+    else:
+        network = network_certificate(topology, analysis.graphs, obtained.gains, settings)
     return FlownVerdict(bool(obtained.idealised) and (network is None or network.certified), network)
 
 
