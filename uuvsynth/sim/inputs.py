@@ -18,8 +18,9 @@ from ..io.yamlio import N_DOF
 class Disturbance:
     """Lumped output-space disturbance ``d_i(t)`` (m/s², rad/s²) as constant, step and sine parts.
 
-    ``value(t, t_left) = constant + Σ_{t_s ≤ t_left} step + Σ a sin(ω t + φ)``, each part (N, 5);
-    step parts switch on at the start of the grid step containing ``t_s`` (``t_left``).
+    ``d(t) = constant + Σ_{t_s ≤ t_left} step + Σ a sin(ω t + φ)``, each part (N, 5); step parts
+    switch on at the start of the grid step containing ``t_s`` (``t_left``). :meth:`base` holds the
+    first two per segment; :meth:`uuvsynth.sim.closedloop.ClosedLoop._disturbance` adds the sines.
     """
 
     constant: np.ndarray
@@ -32,12 +33,6 @@ class Disturbance:
         for t_s, a in self.steps:
             if t_left >= t_s:
                 d += a
-        return d
-
-    def value(self, t: float, t_left: float) -> np.ndarray:
-        d = self.base(t_left)
-        for omega, phase, a in self.sines:
-            d += np.sin(omega * t + phase) * a
         return d
 
     @property
