@@ -553,7 +553,9 @@ def design_vs_are(args) -> Result:
 @target
 def sweep_dask(args) -> Result:
     """A 16-point sweep (each point ≈ 1–2 s: design + 2 Monte-Carlo runs) in this process, on a
-    1-worker and on a 2-worker local Dask cluster; cluster start-up is counted."""
+    1-worker and on a 2-worker local Dask cluster; cluster start-up is counted. The runs fly 200 s:
+    since exact propagation and its batched spans (issue 14) a 20 s run costs a tenth of a second,
+    and the cluster's fixed start-up would be measured instead of the sweep."""
     import tempfile
 
     import yaml
@@ -562,7 +564,7 @@ def sweep_dask(args) -> Result:
 
     with tempfile.TemporaryDirectory() as tmp:
         doc = yaml.safe_load((ROOT / "configs" / "paper_fixed.yaml").read_text())
-        doc["verify"] = {"model": "linear", "baseline": False, "duration": 20.0, "sensing": {"rate": 20}}
+        doc["verify"] = {"model": "linear", "baseline": False, "duration": 200.0, "sensing": {"rate": 20}}
         (Path(tmp) / "top.yaml").write_text(yaml.safe_dump(doc))
         (Path(tmp) / "s.yaml").write_text("topology: top.yaml\nruns: 2\ngrid:\n"
                                            "  design.observer_decay: [0.5, 1, 2, 4]\n"
