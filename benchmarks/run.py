@@ -648,11 +648,13 @@ def network_margins_4(args) -> Result:
 def network_certificate_1000(args) -> Result:
     """A fixed 1,000-follower random geometric fleet on the realistic network: matrix-free Arnoldi.
 
-    Two gain sets: the target is timed on the issue's slow gains (observer poles at −0.2 1/s, controller
-    poles at −0.5 1/s at λ₀; ρ_net 0.876 on the 4-follower fleet); the file's paper-strict γ = 0.01
-    gains (marginal: ρ_net ≈ 1 on the 4-follower fleet) are reported beside them, where "undecided"
-    may be the honest answer.
+    Two gain sets, each certified for both laws, (57) and (101): the target is timed on the issue's
+    slow gains (observer poles at −0.2 1/s, controller poles at −0.5 1/s at λ₀; ρ_net 0.876 on the
+    4-follower fleet); the file's paper-strict γ = 0.01 gains are reported beside them. Peak memory:
+    tracemalloc's peak over a second certificate of the slow gains (NumPy reports its buffers to it).
     """
+    import tracemalloc
+
     from scipy.spatial import cKDTree
 
     from uuvsynth.certificate.netcert import network_certificate
@@ -675,16 +677,24 @@ def network_certificate_1000(args) -> Result:
 
     def timed(gains):
         t = time.perf_counter()
-        net = network_certificate(top, d.analysis.graphs, gains, laws=("deso",))
-        return time.perf_counter() - t, net.deso
+        net = network_certificate(top, d.analysis.graphs, gains)
+        return time.perf_counter() - t, net
+
+    def radii(net) -> str:
+        return ", ".join(f"{law} " + (f"ρ_net {r.rho:.5f} ({r.method})" if r.rho is not None else r.method)
+                         for law, r in (("(57)", net.deso), ("(101)", net.baseline)))
 
     seconds, stable = timed(clear)
     marginal_s, marginal = timed(d.synthesis.gains)
-    decided = stable.rho is not None
-    return Result("network_certificate_1000", f"network certificate, 1,000-follower RGG, slow gains "
-                  f"({seconds:.1f} s, {stable.method}); marginal paper-strict gains ({marginal_s:.1f} s, "
-                  f"{marginal.method})", f"its idealised certificate ({ideal:.2f} s)", seconds / ideal, "×",
-                  "≤ 30 s, decided (slow gains)", decided and seconds <= 30)
+    tracemalloc.start()
+    timed(clear)
+    gb = tracemalloc.get_traced_memory()[1] / 2**30
+    tracemalloc.stop()
+    decided = stable.deso.rho is not None and stable.baseline.rho is not None
+    return Result("network_certificate_1000", f"network certificate, 1,000-follower RGG, both laws, slow gains "
+                  f"({seconds:.1f} s, peak {gb:.2f} GB: {radii(stable)}); paper-strict gains ({marginal_s:.1f} s: "
+                  f"{radii(marginal)})", f"its idealised certificate ({ideal:.2f} s)", seconds / ideal, "×",
+                  "≤ 30 s, ≤ 2 GB, decided (slow gains)", decided and seconds <= 30 and gb <= 2)
 
 
 # --------------------------------------------------------------------------------------------------

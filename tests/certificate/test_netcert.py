@@ -451,18 +451,52 @@ def test_large_lifted_states_end_in_a_stated_undecided(paper):
 
 
 @pytest.mark.slow
-def test_sparse_flows_agree_with_dense(realistic, monkeypatch):
-    """Large fleets propagate with the action of the sparse exponential (expm_multiply): on a small one
-    forced onto that path, the same ρ_net (both are accurate to ~1e-12 per step; products of ~40)."""
+@pytest.mark.parametrize("network", ["sensing and comms", "comms only"])
+def test_sparse_flows_agree_with_dense(realistic, monkeypatch, network):
+    """Large fleets propagate between events either per follower (sensing and comms impaired: the loop
+    is local, ``_LocalFlow``) or with the action of the sparse exponential (expm_multiply: ideal sensing
+    couples the current positions through H). On a small fleet forced onto those paths, the dense ρ_net
+    (each is accurate to ~1e-12 per step; products of ~40)."""
     from uuvsynth.certificate import netmodel
+    from uuvsynth.certificate.netperiod import _model
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
     settings = replace(top.verify, comms=replace(top.verify.comms, extrapolate=True))
+    if network == "comms only":
+        settings = replace(settings, sensing=SensingSettings())
     dense = [law_radius(top, graphs, gains, settings, law).rho for law in ("deso", "baseline")]
     monkeypatch.setattr(netmodel, "DENSE_FLOW", 0)
-    sparse = [law_radius(top, graphs, gains, settings, law).rho for law in ("deso", "baseline")]
+    laws = ("deso", "baseline")
+    models = [_model(graphs, gains, law, settings) for law in laws]
+    sparse = [law_radius(top, graphs, gains, settings, law, model=m).rho for law, m in zip(laws, models)]
     assert sparse == pytest.approx(dense, rel=1e-8)
+    local = [m._local[0] is not None for m in models]
+    assert local == [network == "sensing and comms"] * 2
+
+
+def test_local_flow_is_the_exact_exponential():
+    """The per-follower flow between events equals expm of the whole generator (dense, independent) on
+    an irregular graph with pins, distinct degrees and timestamped packets, on both laws."""
+    from uuvsynth.certificate.netmodel import _links, _LocalFlow, _Model
+
+    top = uuvsynth.io.config.parse_topology(
+        {"followers": 7, "edges": [[1, 2], [2, 3], [3, 1], [3, 4], [4, 5], [5, 6], [6, 7], [2, 6]], "leader": [1, 5]},
+        "irregular.yaml")
+    graphs = topology_graphs(top)
+    gains = slow_gains(uuvsynth.analyze(top).lambda0)
+    z = np.random.default_rng(0).standard_normal((1, 3))
+    for law in ("deso", "baseline"):
+        m = _Model(tuple(graphs), _links(graphs), gains, law, True, True, extrapolate=True, noise=True)
+        M = m.matrix(0)
+        flow = _LocalFlow.of(m._pieces[0], m.n, m.nx, m.nz)
+        assert flow is not None and flow.Ah is not None
+        x = np.resize(z, (m.nz, 3))
+        for tau in (0.01, 0.37):
+            exact = expm(M * tau) @ x
+            # both exponentials are backward stable: rounding grows with ‖M τ‖ (scaling and squaring)
+            allowed = 100 * np.finfo(float).eps * (1 + np.abs(M).sum(axis=0).max() * tau) * np.abs(exact).max()
+            assert np.abs(flow(tau, x) - exact).max() <= allowed
 
 
 def test_random_order_schedule_is_undecided_not_an_error(realistic):
@@ -487,3 +521,28 @@ def test_matrix_free_radius_agrees_with_dense(realistic, monkeypatch, stable):
     assert dense.method == "dense" and free.method == "Arnoldi"
     assert free.rho == pytest.approx(dense.rho, rel=1e-5)
     assert free.stable is stable and dense.stable is stable
+
+
+@pytest.mark.slow
+def test_matrix_free_radius_finds_the_leading_pair_of_a_clustered_spectrum(monkeypatch):
+    """A random geometric fleet has clustered leading eigenvalues in conjugate pairs (where ARPACK asked
+    for one eigenvalue converged slowly, or to the second pair): the matrix-free ρ_net (NET_EIGS of them)
+    agrees with eigvals of the same period map formed densely, to ARPACK's tolerance (ARNOLDI_TOL 1e-6)."""
+    from scipy.spatial import cKDTree
+
+    from uuvsynth.certificate import netmodel, netperiod
+
+    pts = np.random.default_rng(5).uniform(0, 1, (150, 2))
+    pairs = cKDTree(pts).query_pairs(0.15, output_type="ndarray")
+    top = uuvsynth.io.config.parse_topology(
+        {"followers": 150, "edges": (pairs + 1).tolist(), "leader": list(range(1, 151, 10)),
+         "verify": {"dt": 0.002, "sensing": {"rate": 10, "latency": 0.1}, "comms": {"rate": 5, "delay": 0.2}}},
+        "rgg150.yaml")
+    graphs = topology_graphs(top)
+    gains = slow_gains(uuvsynth.analyze(top).lambda0)
+    monkeypatch.setattr(netmodel, "DENSE_FLOW", 0)  # per-follower flows: cheap products
+    free = law_radius(top, graphs, gains, top.verify, budget=120)
+    monkeypatch.setattr(netperiod, "DENSE_LIFTED", 10**6)
+    dense = law_radius(top, graphs, gains, top.verify)
+    assert free.method == "Arnoldi" and dense.method == "dense" and free.size == dense.size > 1500
+    assert free.rho == pytest.approx(dense.rho, rel=1e-5)

@@ -46,7 +46,7 @@ from ..lmi.channel import Gains
 from .netloss import mean_square_radius
 from .netmargins import MARGIN_STEP, Margin, network_margins
 from .netnoise import predicted_noise
-from .netperiod import BUDGET, DENSE_LIFTED, HYPERPERIOD_LIMIT, Radius, certified_period, law_radius
+from .netperiod import BUDGET, HYPERPERIOD_LIMIT, Radius, certified_period, law_radius
 
 # The certificate's API, wherever each piece is defined (a tuning constant is read, and patched, in its module).
 __all__ = ["HYPERPERIOD_LIMIT", "MARGIN_STEP", "NOTE_NOISE", "NOTE_SATURATION", "Margin", "NetworkCertificate",
@@ -157,12 +157,8 @@ def network_certificate(topology, graphs, gains: Gains, settings=None, *, budget
     s = settings or topology.verify
     if s.sensing.ideal and s.comms.ideal:
         return None
-    radii = {"deso": law_radius(topology, graphs, gains, s, "deso", budget=budget) if "deso" in laws else
-             Radius(None, "not computed", 0)}
-    # The comparison law's radius is a dense by-product; matrix-free, the budget goes to the DESO law.
-    small = radii["deso"].size <= DENSE_LIFTED
-    radii["baseline"] = law_radius(topology, graphs, gains, s, "baseline", budget=budget) if (
-        "baseline" in laws and small) else Radius(None, "not computed" + ("" if small else " (large lifted state)"), 0)
+    radii = {law: law_radius(topology, graphs, gains, s, law, budget=budget) if law in laws else
+             Radius(None, "not computed", 0) for law in ("deso", "baseline")}
     period = certified_period(topology, s)
     stable = radii["deso"].stable  # a loop that diverges without noise or loss needs neither
     predicted = predicted_noise(topology, graphs, gains, s) if stable else None

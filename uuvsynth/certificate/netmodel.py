@@ -44,7 +44,7 @@ class _Model:
         self.gains = gains
         self.graphs, self.links = graphs, links
         self.sparse = self.nz > DENSE_FLOW  # flows as the action of a sparse exponential
-        self._M, self._E = {}, {}
+        self._M, self._E, self._pieces, self._local = {}, {}, {}, {}
 
     def flow(self, mode: int, steps: int, dt: float) -> np.ndarray:
         """``expm(M_σ · steps · dt)``, cached (the margins' scans reuse them across networks)."""
@@ -116,21 +116,104 @@ class _Model:
         if self.extrapolate:  # timestamped packets: the held positions move with the held velocities
             pieces.append((hp, hv, eye if mh == n else (sp.identity(mh) if sparse else np.eye(mh))))
         self._M[mode] = _assemble(pieces, self.nz, sparse)
+        self._pieces[mode] = pieces
         return self._M[mode]
 
     def propagate(self, mode: int, steps: int, dt: float, z: np.ndarray) -> np.ndarray:
-        """``expm(M_σ · steps · dt) z``: a cached dense exponential, or its action (large fleets)."""
+        """``expm(M_σ · steps · dt) z``: a cached dense exponential, or (large fleets) the exact
+        per-follower flow when the loop is local between events, else the sparse exponential's action."""
         if not self.sparse:
             return self.flow(mode, steps, dt) @ z
+        if mode not in self._local:
+            self.matrix(mode)
+            self._local[mode] = _LocalFlow.of(self._pieces[mode], self.n, self.nx, self.nz)
+        if self._local[mode] is not None:
+            return self._local[mode](steps * dt, z)
         from scipy.sparse.linalg import expm_multiply
 
         return expm_multiply(self.matrix(mode) * (steps * dt), z)
 
 
-def _assemble(pieces, size: int, sparse: bool):
-    """Sum of ``(rows, columns, block)`` pieces into a (size, size) matrix, NumPy or CSR."""
+class _LocalFlow:
+    """The exact flow between events of a loop that couples followers only through held inputs.
+
+    With sensing *and* comms impaired, every follower's ``x_i`` (``p, v, p̂, v̂, d̂``) sees its neighbours
+    only through the held samples and packets ``h`` (its own estimate is current: ``d̃_i p̂_i``), so
+    ``M_σ = [[A_x, A_xh], [0, A_h]]`` with ``A_x`` block diagonal per follower and ``A_h`` zero, or
+    nilpotent (``q̇_p = q_v``, timestamped packets): ``A_h² = 0``. Then, with ``x`` held input
+    ``c(s) = A_xh (h + s A_h h)``,
+
+    ``x(τ) = Φ(τ) x + Γ₀(τ) A_xh h + Γ₁(τ) A_xh A_h h``,  ``h(τ) = h + τ A_h h``,
+
+    ``Φ = e^{A_i τ}``, ``Γ₀ = ∫₀^τ e^{A_i(τ−s)} ds``, ``Γ₁ = ∫₀^τ e^{A_i(τ−s)} s ds`` from one Van Loan
+    exponential of ``[[A_i, I, 0], [0, 0, I], [0, 0, 0]]`` per distinct block (followers of equal
+    ``d̃_i`` share one). A product is then O(nnz + 25 N) per vector instead of a Krylov exponential of
+    the whole (stiff, for gains scaled by 1/λ₀) loop.
+    """
+
+    def __init__(self, blocks: np.ndarray, index: np.ndarray, Axh, Ah, n: int, nx: int):
+        self.blocks, self.index, self.Axh, self.Ah = blocks, index, Axh, Ah
+        self.n, self.nx, self.b = n, nx, nx // n
+        self._maps = {}
+
+    @classmethod
+    def of(cls, pieces, n: int, nx: int, nz: int) -> _LocalFlow | None:
+        """From the generator's ``(rows, columns, block)`` pieces; None when a piece couples
+        followers between events (ideal sensing or comms: ``H`` acts on the current state)."""
+        import scipy.sparse as sp
+
+        b = nx // n
+        A = np.zeros((n, b, b))
+        held = []
+        for rows, cols, m in pieces:
+            m = sp.csr_matrix(m)
+            if cols.start >= nx:
+                held.append((rows, cols, m))
+                continue
+            if rows.start >= nx or (m - sp.diags(m.diagonal())).count_nonzero():
+                return None
+            A[:, rows.start // n, cols.start // n] += m.diagonal()
+        Axh = _assemble([(r, slice(c.start - nx, c.stop - nx), m) for r, c, m in held if r.start < nx], nx, True,
+                        cols=nz - nx)
+        Ah = _assemble([(slice(r.start - nx, r.stop - nx), slice(c.start - nx, c.stop - nx), m)
+                        for r, c, m in held if r.start >= nx], nz - nx, True)
+        if (Ah @ Ah).count_nonzero():
+            return None
+        blocks, index = np.unique(A.reshape(n, -1), axis=0, return_inverse=True)
+        return cls(blocks.reshape(-1, b, b), index.ravel(), Axh, Ah if Ah.count_nonzero() else None, n, nx)
+
+    def _map(self, tau: float) -> np.ndarray:
+        """``[Φ, Γ₀, Γ₁]`` per follower, shape (3, N, b, b)."""
+        if tau not in self._maps:
+            k, b = self.blocks.shape[0], self.b
+            big = np.zeros((k, 3 * b, 3 * b))
+            big[:, :b, :b] = self.blocks
+            big[:, :b, b:2 * b] = big[:, b:2 * b, 2 * b:] = np.eye(b)
+            E = expm(big * tau)
+            self._maps[tau] = np.stack([E[:, :b, j * b:(j + 1) * b] for j in range(3)])[:, self.index]
+        return self._maps[tau]
+
+    def __call__(self, tau: float, z: np.ndarray) -> np.ndarray:
+        Phi, G0, G1 = self._map(tau)
+        x, h = z[:self.nx], z[self.nx:]
+        x_new = self._apply(Phi, x) + self._apply(G0, self.Axh @ h)
+        if self.Ah is not None:
+            dh = self.Ah @ h
+            x_new += self._apply(G1, self.Axh @ dh)
+            h = h + tau * dh
+        return np.concatenate([x_new, h])
+
+    def _apply(self, F: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Per-follower (b, b) blocks on block-major rows ``x`` (b N, k)."""
+        X = x.reshape(self.b, self.n, -1)
+        return np.einsum("iab,bik->aik", F, X).reshape(x.shape)
+
+
+def _assemble(pieces, size: int, sparse: bool, cols: int | None = None):
+    """Sum of ``(rows, columns, block)`` pieces into a (size, cols or size) matrix, NumPy or CSR."""
+    shape = (size, size if cols is None else cols)
     if not sparse:
-        out = np.zeros((size, size))
+        out = np.zeros(shape)
         for rows, cols, m in pieces:
             out[rows, cols] += _dense(m)
         return out
@@ -142,7 +225,9 @@ def _assemble(pieces, size: int, sparse: bool):
         r.append(coo.row + rows.start)
         c.append(coo.col + cols.start)
         v.append(coo.data)
-    return sp.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(size, size))
+    if not r:
+        return sp.csr_matrix(shape)
+    return sp.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=shape)
 
 
 def _dense(M) -> np.ndarray:

@@ -32,8 +32,9 @@ from .netmodel import _links, _Model
 HYPERPERIOD_LIMIT = 200_000  # steps of verify.dt in one hyper-period (200 s at the default dt = 1 ms)
 DENSE_LIFTED = 1500  # lifted-state dimension up to which the period map is formed and eigvals used
 BUDGET = 20.0  # seconds the matrix-free (Arnoldi) radius may take before the answer is "undecided"
-NET_BASIS = 200  # Krylov basis of the matrix-free radius: large fleets' leading eigenvalues cluster, and
-# the monodromy's 60 vectors never converged on 1,000 followers (200 do for an unstable design: docs)
+NET_EIGS = 12  # eigenvalues the matrix-free radius converges: large fleets' leading ones come in clustered
+# conjugate pairs, and asking for one (k = 1) converged slowly, to the second pair or not at all (docs)
+NET_BASIS = 150  # its Krylov basis (1,000 followers: about 1,000 period maps for 12, either design)
 FITTING_RATES = 6  # rates listed when the hyper-period is too long
 
 NICE_RATES = (0.1, 0.2, 0.25, 0.5, 1, 2, 2.5, 4, 5, 8, 10, 12.5, 20, 25, 40, 50, 100, 200, 250, 500, 1000)
@@ -162,14 +163,15 @@ def _radius(op: _PeriodMap, budget: float) -> Radius:
             return op(x.real[:, None])[:, 0] + 1j * op(x.imag[:, None])[:, 0]
         return op(x[:, None])[:, 0]
 
-    rho, why = _arpack(matvec, op.size, budget, np.random.default_rng(0).standard_normal(op.size))
+    rho, why = _arpack(matvec, op.size, budget, np.random.default_rng(0).standard_normal(op.size), k=NET_EIGS)
     if rho is None:
         return Radius(None, f"undecided: Arnoldi on the {op.size:,}-dimensional lifted state {why}", op.size)
     return Radius(rho, "Arnoldi", op.size)
 
 
-def _arpack(matvec, size: int, budget: float, v0: np.ndarray) -> tuple[float | None, str]:
-    """Largest |eigenvalue| of a linear map by ARPACK, or None with why (budget spent, no convergence)."""
+def _arpack(matvec, size: int, budget: float, v0: np.ndarray, k: int = 1) -> tuple[float | None, str]:
+    """Largest |eigenvalue| of a linear map by ARPACK, converging the ``k`` largest (fewer on tiny maps),
+    or None with why (budget spent, no convergence)."""
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
     deadline = time.perf_counter() + budget
@@ -184,7 +186,7 @@ def _arpack(matvec, size: int, budget: float, v0: np.ndarray) -> tuple[float | N
 
     lin = LinearOperator((size, size), matvec=timed, dtype=float)
     try:
-        vals = eigs(lin, k=1, which="LM", tol=ARNOLDI_TOL, ncv=min(size - 1, NET_BASIS),
+        vals = eigs(lin, k=max(1, min(k, size - 3)), which="LM", tol=ARNOLDI_TOL, ncv=min(size - 1, NET_BASIS),
                     return_eigenvectors=False, v0=v0)
     except _Spent:
         return None, f"did not converge within the {budget:g} s budget"
