@@ -50,7 +50,8 @@ def test_sensing_noise_has_the_requested_standard_deviation(fixed):
     sigma, sigma_angle = 0.05, 0.004
     loop, net = make_network(fixed, SensingSettings(rate=1 / DT, noise=sigma, angle_noise=sigma_angle))
     H, b = fixed[1].analysis.graphs[0].H, fixed[1].analysis.graphs[0].b[:, None]
-    W = net.links.W[0].toarray()
+    W = net.links.W[0]
+    W = W if isinstance(W, np.ndarray) else W.toarray()  # NumPy for small fleets, CSR for large ones
     spread = np.sqrt((W**2).sum(axis=1))[:, None]  # per follower: √(Σ_l W_il²)
     rng = np.random.default_rng(1)
     z = []

@@ -1,9 +1,11 @@
-"""The batched span (sim/segments.py) against the step-by-step walk: the same run, bit for bit.
+"""The batched span (sim/segments.py) against the step-by-step walk: the same run, to rounding.
 
-Batching evaluates the right-hand side, the limit checks and the records of a whole span with a
-leading time axis; elementwise arithmetic is the same with or without that axis, so the two
-independent walks must give identical trajectories, including where an input limit binds (the
-batch is then re-done step by step, with RK4 where it binds) and where long spans are cut.
+Batching propagates a whole span from its start with the step maps of every instant stacked
+(``ExactLinear.advance_span``) and evaluates the right-hand side, the limit checks and the records
+with a leading time axis; the step-by-step walk composes one step map per instant. Both evaluate
+the same exact transition, so the two independent walks must give the same trajectories up to the
+rounding of those products, including where an input limit binds (the batch is then re-done step by
+step, with RK4 where it binds) and where long spans are cut.
 """
 
 from __future__ import annotations
@@ -50,13 +52,30 @@ def _both(case, monkeypatch, **kw):
     return batched, stepwise
 
 
-def _assert_identical(a, b):
+def _assert_same(a, b):
+    """Equal to the rounding of exact propagation: a record composes at most ``HORIZONS`` step maps
+    (norms O(1) on this stable loop) differently in the two walks, 8 ε each, and a record inherits the
+    differences of every earlier span (the loop contracts them; summed here without that credit)."""
+    from uuvsynth.sim.integrate import HORIZONS
+
+    eps = np.finfo(float).eps
     for x, y in zip(a, b):
         assert x.integration == y.integration
+        spans = x.t.size  # at most one span per record instant
         for key in FIELDS:
-            np.testing.assert_array_equal(getattr(x, key), getattr(y, key), err_msg=key)
+            u, w = getattr(x, key), getattr(y, key)
+            if w is None:  # (101) has no estimates
+                assert u is None, key
+                continue
+            scale = np.nanmax(np.abs(w))
+            np.testing.assert_allclose(u, w, rtol=0, atol=8 * HORIZONS * spans * eps * scale, err_msg=key)
         for key in SERIES:
-            np.testing.assert_array_equal(getattr(x.series, key), getattr(y.series, key), err_msg=key)
+            u, w = getattr(x.series, key), getattr(y.series, key)
+            if u.dtype == bool:  # a limit decision flips only within rounding of the limit: never here
+                np.testing.assert_array_equal(u, w, err_msg=key)
+            else:
+                np.testing.assert_allclose(u, w, rtol=0, atol=8 * HORIZONS * spans * eps * np.nanmax(np.abs(w)),
+                                           err_msg=key)
 
 
 @pytest.mark.parametrize("actuators", ["none", "binding"])
@@ -67,7 +86,7 @@ def test_batched_spans_equal_the_step_by_step_walk(realistic, monkeypatch, actua
     assert batched[0].integration.plan.method == "exact"
     if actuators == "binding":  # the limit does bind somewhere, so some spans fall back
         assert batched[0].series.saturated.any() and not batched[0].series.saturated.all()
-    _assert_identical(batched, stepwise)
+    _assert_same(batched, stepwise)
 
 
 def test_cut_spans_equal_whole_ones(realistic, monkeypatch):
@@ -75,8 +94,8 @@ def test_cut_spans_equal_whole_ones(realistic, monkeypatch):
     whole, _ = _both(realistic, monkeypatch)
     monkeypatch.setattr(segments, "BATCH_VALUES", 1)  # two instants per batch
     cut, stepwise = _both(realistic, monkeypatch)
-    _assert_identical(cut, whole)
-    _assert_identical(cut, stepwise)
+    _assert_same(cut, whole)
+    _assert_same(cut, stepwise)
 
 
 def test_an_ideal_network_batches_its_graph_products(realistic, monkeypatch):
@@ -88,4 +107,4 @@ def test_an_ideal_network_batches_its_graph_products(realistic, monkeypatch):
     batched, stepwise = _both(realistic, monkeypatch, sensing=SensingSettings(), comms=CommsSettings(),
                               actuators=ActuatorSettings())
     assert batched[0].integration.plan.method == "exact"
-    _assert_identical(batched, stepwise)
+    _assert_same(batched, stepwise)

@@ -115,6 +115,11 @@ class Extras:
     tau: np.ndarray | None  # demanded generalised force
     tau_applied: np.ndarray | None  # what the plant receives
 
+    @property
+    def parts(self) -> tuple:
+        """The arrays in field order (for building one Extras from others)."""
+        return self.v, self.u, self.u_deso, self.eta_ddot, self.tau, self.tau_applied
+
 
 @dataclass(frozen=True)
 class _Forces:

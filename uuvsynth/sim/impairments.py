@@ -106,7 +106,7 @@ class Network:
     def __init__(self, sensing: SensingSettings, comms: CommsSettings, graphs: tuple[Graph, ...], loop: ClosedLoop,
                  realisation: np.ndarray, seeds, dt: float, n_steps: int):
         self.loop, self.realisation, self.n_modes = loop, np.asarray(realisation), len(graphs)
-        self.links = Links.of(graphs)
+        self.links = Links.of(graphs, dense=graphs[0].dense)  # small fleets: NumPy products, no CSR overhead
         self.schedule = Events.of(sensing, comms, dt, n_steps)
         self.sensing, self.comms = self.schedule.sensing, self.schedule.comms
         self._signals = {key: _Signal(timing) for key, timing in (("sensing", self.sensing), ("comms", self.comms))
@@ -119,6 +119,8 @@ class Network:
         self._cache: dict[int, Held] = {}
         self.sent = self.lost = 0  # packets over the follower and leader links, for the record
         self.events = self.schedule.instants  # grid indices where a held input may change
+        self._sent_rows = np.arange(loop.rows)[:, None]
+        self._sent_components = np.where(loop.deso, [[2, 3]], [[0, 1]])  # (rows, 2)
 
     @property
     def active(self) -> bool:
@@ -138,8 +140,11 @@ class Network:
     # --- sensing ---------------------------------------------------------------------------------
 
     def _measure(self, X: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, ...]:
-        noise = np.stack([rng.standard_normal((self.links.count, 5)) * self.scale for rng in self.noise_rng]) \
-            if self.scale.any() else np.zeros((len(self.noise_rng), self.links.count, 5))
+        noise = np.zeros((len(self.noise_rng), self.links.count, 5))
+        if self.scale.any():
+            for draw, rng in zip(noise, self.noise_rng):
+                rng.standard_normal(out=draw)
+            noise *= self.scale
         return X[:, :, 0].copy(), p0.copy(), noise
 
     def _sensed_sum(self, mode: int) -> np.ndarray:
@@ -152,25 +157,32 @@ class Network:
 
     def _packets(self, X: np.ndarray, t: float, p0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per link, the sender's packet (follower links) or the leader's, and its send time ``t``."""
-        loop = self.loop
-        p_sel = np.where(loop.deso, X[:, :, 2], X[:, :, 0])
-        v_sel = np.where(loop.deso, X[:, :, 3], loop.velocity(X))
-        msg = np.concatenate([p_sel, v_sel], axis=1).reshape(loop.R, loop.n, 10)
-        leader = np.concatenate([p0, loop.leader.v(t)])
-        packets = np.concatenate([msg[:, self.links.send], np.broadcast_to(leader, (loop.R, self.links.pins.size, 10))],
-                                 axis=1)
+        loop, f = self.loop, self.links.recv.size
+        packets = np.empty((loop.R, self.links.count, 10))
+        if loop.n_non:
+            p_sel = np.where(loop.deso, X[:, :, 2], X[:, :, 0])
+            v_sel = np.where(loop.deso, X[:, :, 3], loop.velocity(X))
+            msg = np.concatenate([p_sel, v_sel], axis=1)
+        else:  # linear rows: [p̂, v̂] (components 2, 3) under (57), [p, v] (0, 1) under (101)
+            msg = X[self._sent_rows, :, self._sent_components]  # (rows, 2, 5)
+        packets[:, :f] = msg.reshape(loop.R, loop.n, 10)[:, self.links.send]
+        packets[:, f:, :5], packets[:, f:, 5:] = p0, loop.leader.v(t)
         return packets, np.full(packets.shape[:2], t)
 
     def _receive(self, packets: np.ndarray, t_sent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the receivers hold once ``packets`` arrive: each lost one keeps the last one received."""
         if self.loss == 0:
             return packets, t_sent
-        masks = np.stack([rng.random(self.links.count) >= self.loss for rng in self.loss_rng])
+        draws = np.empty((len(self.loss_rng), self.links.count))
+        for row, rng in zip(draws, self.loss_rng):
+            rng.random(out=row)
+        masks = draws >= self.loss
         self.sent += masks.size
-        self.lost += int(masks.size - masks.sum())
-        got = masks[self.realisation][:, :, None]
+        self.lost += masks.size - int(np.count_nonzero(masks))
+        lost = ~masks[self.realisation]
         rx, t_rx = self._signals["comms"].held
-        return np.where(got, packets, rx), np.where(got[:, :, 0], t_sent, t_rx)
+        packets[lost], t_sent[lost] = rx[lost], t_rx[lost]  # a lost packet: the receiver keeps the last one
+        return packets, t_sent
 
     def _received_sum(self, mode: int) -> tuple[np.ndarray, np.ndarray]:
         rx, t_sent = self._signals["comms"].held

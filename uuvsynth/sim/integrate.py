@@ -55,6 +55,7 @@ ROW_STEP_BUDGET = 1e8  # RK4 steps × stacked rows a stiff explicit run may take
 EXACT_LIMIT = 100_000  # followers: up to this many a linear fleet is propagated exactly (≈ 5 KB per follower, run)
 MODAL_LIMIT = 500  # followers: up to this many through eigh of H (dense, cached per mode); above, Chebyshev in H
 MAX_PIECES = 2**12  # a step's Chebyshev series is sought over at most this many equal pieces of it
+HORIZONS = 16  # instants of a span one stacked product reaches from its start (its maps: 16 step maps wide)
 
 
 def rk4(f: Callable, t: float, X: np.ndarray, h: float, k1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -234,41 +235,59 @@ class ExactLinear:
                 self._modal[key] = ("modal", g.degree + g.b, None)
         return self._modal[key]
 
-    def _van_loan(self, A: np.ndarray, h: float, dirs: np.ndarray) -> np.ndarray:
-        """The step map ``W`` (K, m + m·nw·5/5·…, m) of blocks A (K, m, m) over h: rows ``[Φᵀ; Mᵀ]``,
-        where ``M`` is the response to each ψ_j along each input direction (``dirs``, (D, m/… , 5))."""
+    def _van_loan(self, A: np.ndarray, hs: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """The step maps ``W`` (K, q, M·m) of blocks A (K, m, m) over each horizon of ``hs`` (M,), side
+        by side (last axis ``(horizon, component)``): rows ``[Φᵀ; Mᵀ]``, where ``M`` is the response to
+        each ψ_j along each input direction (``dirs``, (D, 5)). One stacked exponential for all."""
         K, m, nw = A.shape[0], A.shape[1], self.nw
         D = m * (1 + nw)
         Z = np.zeros((K, D, D))
         Z[:, :m, :m] = A
         Z[:, :m, m:] = np.kron(self.w0[None], np.eye(m))
         Z[:, m:, m:] = np.kron(self.S.T, np.eye(m))
-        E = expm(Z * h)
-        M = E[:, :m, m:].reshape(K, m, nw, m // 5, 5)  # [k, a, j, vehicle, b] = M_kj[a, (vehicle, b)]
+        hs = np.asarray(hs, dtype=float)
+        E = expm(Z[None] * hs[:, None, None, None])  # (M, K, D, D)
+        M = E[:, :, :m, m:].reshape(hs.size, K, m, nw, m // 5, 5)  # [h, k, a, j, vehicle, b] = M_kj[a, (vehicle, b)]
         # along direction d of each vehicle's components: Σ_b dirs[d, b] M[..., b]
-        Md = np.einsum("kajib,db->kjida", M, dirs).reshape(K, nw * (m // 5) * dirs.shape[0], m)
-        return np.concatenate([E[:, :m, :m].transpose(0, 2, 1), Md], axis=1)
+        Md = np.einsum("hkajib,db->hkjida", M, dirs).reshape(hs.size, K, nw * (m // 5) * dirs.shape[0], m)
+        W = np.concatenate([E[:, :, :m, :m].transpose(0, 1, 3, 2), Md], axis=2)  # (M, K, q, m)
+        return W.transpose(1, 2, 0, 3).reshape(K, W.shape[2], hs.size * m)
+
+    @staticmethod
+    def _coupling(held) -> tuple[bool, bool, list, list]:
+        """What ``held`` holds (sensing, comms) and the columns of A1 coupled through H and through D̃."""
+        s_held, c_held = held is not None and held.y is not None, held is not None and held.rx_p is not None
+        coupled = ([] if s_held else list(SENSED)) + ([] if c_held else list(RECEIVED))
+        return s_held, c_held, coupled, list(RECEIVED) if c_held else []
 
     def _blocks(self, mode: int, h: float, held):
         """``(pieces, maps)``: per group of rows, the transform and the step map at ``mode`` with what
         ``held`` holds, over ``h / pieces`` — 1 piece unless a Chebyshev series over h does not fit."""
-        s_held, c_held = held is not None and held.y is not None, held is not None and held.rx_p is not None
+        s_held, c_held, coupled, diagonal = self._coupling(held)
         key = (mode, h, s_held, c_held)
         if key not in self._cache:
-            coupled = ([] if s_held else list(SENSED)) + ([] if c_held else list(RECEIVED))
-            diagonal = list(RECEIVED) if c_held else []
             pieces = 1
-            while (maps := self._maps(mode, h / pieces, coupled, diagonal, chebyshev.TOL / pieces)) is None:
+            while (maps := self._maps(mode, np.array([h / pieces]), coupled, diagonal, chebyshev.TOL / pieces)) is None:
                 pieces *= 2
                 if pieces > MAX_PIECES:
                     raise IntegrationError(f"exact propagation: no Chebyshev series of the step map over "
                                            f"{h:g} s within {chebyshev.TOL:g}, even in {MAX_PIECES} pieces")
-            self._cache[key] = (pieces, maps)
+            self._cache[key] = (pieces, _fused(maps))
         return self._cache[key]
 
-    def _maps(self, mode: int, h: float, coupled: list, diagonal: list, tol: float) -> list | None:
-        """The step maps over h of every group of rows (None: no Chebyshev series within ``tol`` fits;
-        the pieces of a step share its ``chebyshev.TOL``)."""
+    def _stacked(self, mode: int, dt: float, steps: tuple[int, ...], held) -> list | None:
+        """The step maps of every group over each horizon ``steps · dt`` side by side (last axis
+        ``(horizon, component)``), cached; None where a horizon's Chebyshev series needs pieces."""
+        key = (mode, dt, steps, held is not None and held.y is not None, held is not None and held.rx_p is not None)
+        if key not in self._cache:
+            coupled, diagonal = self._coupling(held)[2:]
+            stacked = self._maps(mode, np.array(steps) * dt, coupled, diagonal, chebyshev.TOL)
+            self._cache[key] = None if stacked is None else _fused(stacked)
+        return self._cache[key]
+
+    def _maps(self, mode: int, hs: np.ndarray, coupled: list, diagonal: list, tol: float) -> list | None:
+        """The step maps over each horizon of ``hs`` of every group of rows, side by side (None: no
+        Chebyshev series within ``tol`` fits; the pieces of a step share its ``chebyshev.TOL``)."""
         out = []
         for A0, A1, e_u, rows in self.groups:
             dirs = np.stack([A1[:, 0], A1[:, 2], A1[:, 1] + A1[:, 3], e_u, self.E_D])  # directions of _inputs
@@ -277,19 +296,19 @@ class ExactLinear:
                 AH, AD = np.zeros_like(A1), np.zeros_like(A1)
                 AH[:, coupled], AD[:, diagonal] = A1[:, coupled], A1[:, diagonal]
                 A = error_operator(g.dense_H(), A0, AH) + error_operator(np.diag(g.degree + g.b), np.zeros_like(A0), AD)
-                out.append(("dense", None, rows, self._van_loan(A[None], h, dirs)))
+                out.append(("dense", None, rows, self._van_loan(A[None], hs, dirs)))
                 continue
             kind, lam, V = self._basis(mode, "H" if coupled else "D")
             A1c = np.zeros_like(A1)
             A1c[:, coupled or diagonal] = A1[:, coupled or diagonal]
             if kind == "chebyshev":  # lam is the spectrum's bound g, V is H
-                W = chebyshev.fit(lambda x: self._van_loan(error_operator(x[:, None, None], A0, A1c), h, dirs),
+                W = chebyshev.fit(lambda x: self._van_loan(error_operator(x[:, None, None], A0, A1c), hs, dirs),
                                   lam, tol)  # called here, inside this iteration
                 if W is None:
                     return None
                 out.append((kind, (lam, V), rows, W))
             else:
-                out.append((kind, V, rows, self._van_loan(error_operator(lam[:, None, None], A0, A1c), h, dirs)))
+                out.append((kind, V, rows, self._van_loan(error_operator(lam[:, None, None], A0, A1c), hs, dirs)))
         return out
 
     def _inputs(self, mode: int, t0: float, d_base: np.ndarray, held) -> np.ndarray:
@@ -326,22 +345,62 @@ class ExactLinear:
         network inputs ``held`` (None: ideal) constant over the step."""
         pieces, maps = self._blocks(mode, h, held)
         for i in range(pieces):
-            X = self._step(t0 + i * (h / pieces), maps, X, mode, d_base, held)
+            X = self._step(t0 + i * (h / pieces), maps, X, mode, d_base, held)[0]
         return X
 
-    def _step(self, t0: float, maps: list, X: np.ndarray, mode: int, d_base: np.ndarray, held) -> np.ndarray:
-        """One step of ``maps`` from ``t0``: the inputs' coefficients there, then each group's map."""
+    def advance_span(self, t0: float, dt: float, steps: np.ndarray, X: np.ndarray, mode: int,
+                     d_base: np.ndarray, held=None) -> np.ndarray:
+        """The states at ``t0`` (``X`` itself) and at ``t0 + steps · dt`` (increasing whole steps), shape
+        ``(1 + len(steps),) + X.shape``, with ``held`` constant over the span.
+
+        The same exact propagation as :meth:`advance` at each instant, but every chunk of up to
+        ``HORIZONS`` instants is one product with the step maps from the chunk's start stacked side by
+        side (the inputs' exosystem ψ is exact over any horizon): one right-hand side and one product
+        instead of one of each per instant. A chunk whose Chebyshev series would need pieces goes
+        instant by instant.
+        """
+        out = np.empty((1 + len(steps),) + X.shape)
+        out[0] = X
+        base = 0
+        for c in range(1, len(steps) + 1, HORIZONS):
+            chunk = steps[c - 1:c - 1 + HORIZONS].tolist()
+            maps = self._stacked(mode, dt, tuple(k - base for k in chunk), held)
+            if maps is not None:
+                self._step(t0 + base * dt, maps, X, mode, d_base, held, out[c:c + len(chunk)])
+            else:
+                for i, k in enumerate(chunk):
+                    out[c + i] = X = self.advance(t0 + base * dt, (k - base) * dt, X, mode, d_base, held)
+                    base = k
+            X, base = out[c + len(chunk) - 1], chunk[-1]
+        return out
+
+    def _step(self, t0: float, maps: list, X: np.ndarray, mode: int, d_base: np.ndarray, held,
+              out: np.ndarray | None = None) -> np.ndarray:
+        """``maps`` (each over M horizons side by side) from ``t0``: the inputs' coefficients there, then
+        each group's map; the states at the horizons into ``out`` (M,) + X.shape (default M = 1)."""
         C = self._inputs(mode, t0, d_base, held)
-        out = X.copy()
-        n = self.n
+        if out is None:
+            out = np.empty((1,) + X.shape)
+        if X.shape[-1] > 5:  # components the maps do not touch (the actuator lag of vehicle rows)
+            out[:, :, :, 5:] = X[None, :, :, 5:]
+        n, M = self.n, out.shape[0]
         for kind, V, rows, W in maps:
+            if kind == "fused":  # per-vehicle maps of equal groups (D̃ coupling): one batched product
+                K = W.shape[0]
+                c = C[rows].reshape(rows.size, 5, -1)
+                z = np.concatenate([X[rows, :, :5], c], axis=2).reshape(K, -1, n, 5, W.shape[2])
+                G = z.shape[1]
+                y = z.transpose(0, 2, 1, 3, 4).reshape(K, n, G * 5, -1) @ W  # (K, n, G·5, 5M)
+                out[:, rows, :, :5] = y.reshape(K, n, G, 5, M, 5).transpose(4, 0, 2, 1, 3, 5).reshape(M, -1, 5, 5)
+                continue
             G = rows.size // n
             x = X[rows, :, :5].reshape(G, n, 5, 5)  # [run, vehicle, channel, component]
             c = C[rows].reshape(G, n, 5, -1)  # [run, vehicle, channel, (j, d)]
             if kind == "dense":  # one block over (vehicle, component), channels as a batch
                 z = np.concatenate([x.transpose(0, 2, 1, 3).reshape(G, 5, -1),
                                     c.reshape(G, n, 5, self.nw, 5).transpose(0, 2, 3, 1, 4).reshape(G, 5, -1)], axis=2)
-                out[rows, :, :5] = (z @ W[0]).reshape(G, 5, n, 5).transpose(0, 2, 1, 3).reshape(-1, 5, 5)
+                y = (z @ W[0]).reshape(G, 5, M, n, 5).transpose(2, 0, 3, 1, 4)
+                out[:, rows, :, :5] = y.reshape(M, -1, 5, 5)
                 continue
             z = np.concatenate([x, c], axis=3).transpose(1, 0, 2, 3)  # [vehicle, run, channel, state and inputs]
             if kind == "chebyshev":  # W(H) z without V: one sparse product with H per coefficient
@@ -349,8 +408,18 @@ class ExactLinear:
             else:
                 if V is not None:  # modal coordinates of H: one product over all runs
                     z = (V.T @ z.reshape(n, -1)).reshape(z.shape)
-                y = z.reshape(n, G * 5, -1) @ W  # per mode k: (G·5, q) @ (q, 5)
+                y = z.reshape(n, G * 5, -1) @ W  # per mode k: (G·5, q) @ (q, 5 · horizons)
                 if V is not None:
                     y = (V @ y.reshape(n, -1)).reshape(y.shape)
-            out[rows, :, :5] = y.reshape(n, G, 5, 5).transpose(1, 0, 2, 3).reshape(-1, 5, 5)
+            out[:, rows, :, :5] = y.reshape(n, G, 5, M, 5).transpose(3, 1, 0, 2, 4).reshape(M, -1, 5, 5)
         return out
+
+
+def _fused(maps: list) -> list:
+    """Groups of equal size with per-vehicle maps (``("modal", None, …)``: the D̃ coupling) as one
+    ``("fused", None, rows, W)`` entry with ``W`` of shape (groups, N, q, r); other maps as they are."""
+    if len(maps) < 2 or any(kind != "modal" or V is not None for kind, V, _, _ in maps) \
+            or len({rows.size for _, _, rows, _ in maps}) > 1:
+        return maps
+    return [("fused", None, np.concatenate([rows for _, _, rows, _ in maps]), np.stack([W for _, _, _, W in maps]))]
+

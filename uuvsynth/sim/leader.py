@@ -35,9 +35,8 @@ class Leader:
         return self.start + self.velocity * t
 
     def v(self, t) -> np.ndarray:
-        """Rate ``ṗ_0(t)`` (m/s, rad/s), read-only."""
-        return np.broadcast_to(self.velocity, np.shape(t)[:-1] + self.velocity.shape) if np.ndim(t) \
-            else self.velocity.copy()
+        """Rate ``ṗ_0(t)`` (m/s, rad/s)."""
+        return np.ones(np.shape(t)[:-1] + (1,)) * self.velocity if np.ndim(t) else self.velocity.copy()
 
     def a(self, t) -> np.ndarray:
         """Acceleration ``p̈_0(t)`` (m/s², rad/s²): zero for a constant velocity."""

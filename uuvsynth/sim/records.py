@@ -18,6 +18,7 @@ from .closedloop import ClosedLoop, Extras, Run
 from .integrate import StepPlan
 from .leader import Leader
 
+FLUSH = 256  # record instants gathered before one write (a span of a sampled network holds about ten)
 PAIRWISE_LIMIT = 64  # vehicles (leader included): closest approach by all pairs up to this, KD-tree above
 
 
@@ -147,10 +148,38 @@ class Recorder:
             shape = (samples, R * n, N_DOF)
             self.arrays = {k: np.full(shape, np.nan) for k in ("p", "v", "d", "u", "nu", "tau", "tau_applied")}
             self.arrays["x_hat"] = np.empty((samples, R * n, N_DOF, 3))
+        self._pending, self._next, self._count = [], 0, 0
 
     def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
         """Record the instants ``t`` (J,) as records ``j, …, j + J − 1``: the states ``X``
-        ((J, R·N, 5, K), or (R·N, 5, K) for one instant) and the right-hand side's extras of the same."""
+        ((J, R·N, 5, K), or (R·N, 5, K) for one instant, copied) and the right-hand side's extras of
+        the same. Consecutive records are gathered and written ``FLUSH`` instants at a time, in one
+        vectorised pass (:meth:`flush`; reading a trajectory flushes)."""
+        if self._pending and j != self._next:
+            self.flush()
+        if X.ndim == 3:  # one instant of a stepwise walk, whose state moves on in place
+            X, ex = X[None].copy(), Extras(*(None if a is None else a[None].copy() for a in ex.parts))
+        self._pending.append((t, X, ex))
+        self._next = j + len(t)
+        self._count += len(t)
+        if self._count >= FLUSH:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the gathered records."""
+        if not self._pending:
+            return
+        pending, self._pending, self._count = self._pending, [], 0
+        if len(pending) == 1:
+            t, X, ex = pending[0]
+        else:
+            t, X = np.concatenate([p[0] for p in pending]), np.concatenate([p[1] for p in pending])
+            ex = Extras(*(None if parts[0] is None else np.concatenate(parts)
+                          for parts in zip(*(p[2].parts for p in pending))))
+        self._write(self._next - len(t), t, X, ex)
+
+    def _write(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
+        """Records ``j, …`` of the instants ``t`` (J,), states X (J, R·N, 5, K) and extras (J, …)."""
         loop, R, n, J = self.loop, self.loop.R, self.loop.n, len(t)
         rec = slice(j, j + J)
         p0, v0 = loop.leader.p(t[:, None, None, None]), loop.leader.v(t[:, None, None, None])
@@ -177,11 +206,12 @@ class Recorder:
             a["d"][rec], a["u"][rec] = d.reshape(rows), ex.u.reshape(rows)
             a["x_hat"][rec] = X[..., 2:5].reshape(rows + (3,))
             if ex.tau is not None:
-                a["nu"][rec, loop.n_lin:], a["tau"][rec, loop.n_lin:] = X[None, loop.n_lin:, :, 1], ex.tau
+                a["nu"][rec, loop.n_lin:], a["tau"][rec, loop.n_lin:] = X[:, loop.n_lin:, :, 1], ex.tau
                 a["tau_applied"][rec, loop.n_lin:] = ex.tau_applied
 
     def trajectory(self, r: int, run: Run, seed: int, t: np.ndarray, modes: np.ndarray, offsets: np.ndarray,
                    integration: Integration):
+        self.flush()
         vehicle, deso = run.model == "nonlinear", run.law == "deso"
         sc = {k: v[:, r] for k, v in self.scalar.items()}
         series = Series(e_p=sc["e_p"], e_v=sc["e_v"], e_d=sc["e_d"] if deso else None, u_norm=sc["u_norm"],

@@ -65,41 +65,56 @@ class Walker:
 
     def batched(self, stops: np.ndarray, seg: Segment, last: bool) -> bool:
         """The span as one batch; False (nothing changed) when a limit binds or a record is not finite."""
-        stepper, dt, multiple = self.stepper, self.grid.dt, self.stepper.steps.multiple
-        ks, ms, k = [], [], int(stops[0])
-        for e in stops[1:]:
-            while k < e:
-                ks.append(k)
-                ms.append(min(multiple, e - k))
-                k += ms[-1]
-        states = [stepper.X]
-        for k, m in zip(ks, ms):
-            states.append(stepper.propagator.advance(k * dt, m * dt, states[-1], seg.mode, seg.d_base, seg.held))
-        at = np.array([int(stops[0])] + [k + m for k, m in zip(ks, ms)])
+        stepper, dt = self.stepper, self.grid.dt
+        at = _instants(stops, self.stepper.steps.multiple)
+        states = stepper.propagator.advance_span(at[0] * dt, dt, at[1:] - at[0], stepper.X, seg.mode, seg.d_base,
+                                                 seg.held)  # (instants, …), the start first
         sample = self.grid.is_sample[at]
         if not last:
             sample[-1] = False
         check = np.ones(at.size, dtype=bool) if stepper.fallback is not None else sample
-        if check.any():
-            X = np.stack(states) if check.all() else np.stack([x for x, c in zip(states, check) if c])
-            extras = self.loop.extras((at[check] * dt)[:, None, None], X, seg)
+        rows = _positions(check)
+        if rows is not None:
+            X = states[rows]
+            extras = self.loop.extras((at[rows] * dt)[:, None, None], X, seg)
             if stepper.fallback is not None and np.any(np.abs(extras.u) > self.loop.act.accel_limit):
                 return False
             if not np.isfinite(X).all():  # a non-finite state stays so: the walk reports where it began
                 return False
-            keep = np.flatnonzero(sample[check])
-            if keep.size:
-                if keep[-1] - keep[0] + 1 == keep.size:  # consecutive instants (the usual case): views, no copies
-                    keep = slice(keep[0], keep[-1] + 1)
-                self.recorder.add(self.j, at[sample] * dt, X[keep], _rows(extras, keep))
-                self.j += int(sample.sum())
-        stepper.X, stepper.k1, stepper.taken = states[-1], None, stepper.taken + len(ks)
-        for k in at[1:]:
-            self.tell(int(k))
+            keep = _positions(sample[check])
+            if keep is not None:
+                t = at[sample] * dt
+                self.recorder.add(self.j, t, X[keep], _rows(extras, keep))
+                self.j += t.size
+        stepper.X, stepper.k1, stepper.taken = states[-1].copy(), None, stepper.taken + at.size - 1
+        self.tell(int(at[-1]))
         return True
+
+
+def _positions(flags: np.ndarray) -> slice | np.ndarray | None:
+    """Where ``flags`` hold: a slice when consecutive (the usual case: views, no copies), None if nowhere."""
+    idx = np.flatnonzero(flags)
+    if idx.size == 0:
+        return None
+    return slice(idx[0], idx[-1] + 1) if idx[-1] - idx[0] + 1 == idx.size else idx
+
+
+def _instants(stops: np.ndarray, multiple: int) -> np.ndarray:
+    """The grid indices a batch reaches: ``stops[0]``, then every ``multiple`` steps from each stop
+    to the next, and that stop."""
+    stops = np.asarray(stops, dtype=int)
+    if stops.size == 2:  # one interval (a sampled network's span): its steps, the last one cut at the stop
+        at = stops[0] + multiple * np.arange(-(-(stops[1] - stops[0]) // multiple) + 1)
+        at[-1] = stops[1]
+        return at
+    counts = -(-np.diff(stops) // multiple)  # steps from each stop to the next
+    if (counts == 1).all():
+        return stops
+    first = np.repeat(np.cumsum(counts) - counts, counts)
+    reach = np.repeat(stops[:-1], counts) + multiple * (np.arange(counts.sum()) - first + 1)
+    return np.r_[stops[0], np.minimum(reach, np.repeat(stops[1:], counts))]
 
 
 def _rows(extras: Extras, keep) -> Extras:
     """The extras of the instants ``keep`` of a batch."""
-    parts = (extras.v, extras.u, extras.u_deso, extras.eta_ddot, extras.tau, extras.tau_applied)
-    return Extras(*(None if a is None else a[keep] for a in parts))
+    return Extras(*(None if a is None else a[keep] for a in extras.parts))

@@ -148,10 +148,13 @@ class Scenario:
         X[:, :, 0] = X[:, :, 2] = np.concatenate([self.starts[r.seed] for r in self.stacked])
         return X
 
-    def segment(self, k: int, mode: int, net: Network | None) -> Segment:
-        """What the right-hand side holds from grid index ``k`` until the next event."""
-        # Step terms on grid index k are on from k: half a step of slack absorbs rounding of k·dt.
-        d_base = np.tile(self.disturbance.base((k + 0.5) * self.grid.dt), (self.loop.R, 1))
+    def segment(self, k: int, mode: int, net: Network | None, previous: Segment | None = None) -> Segment:
+        """What the right-hand side holds from grid index ``k`` until the next event (the constant and
+        step terms of ``previous`` unless a step is due at ``k``)."""
+        if previous is not None and not self.grid.is_step[k]:
+            d_base = previous.d_base
+        else:  # step terms on grid index k are on from k: half a step of slack absorbs rounding of k·dt
+            d_base = np.tile(self.disturbance.base((k + 0.5) * self.grid.dt), (self.loop.R, 1))
         return Segment(mode, d_base, net.held(mode) if net is not None else None)
 
     def where(self, i: int) -> str:
@@ -226,7 +229,7 @@ def _integrate(sc: Scenario, steps: StepPlan, fallback: StepPlan | None, record:
             mode = int(grid.modes[e])
             changed = net.update(e, stepper.X, loop.leader.p(e * dt)) if grid.is_network[e] else False
             if seg is None or changed or mode != seg.mode or grid.is_step[e]:
-                seg = sc.segment(e, mode, net)
+                seg = sc.segment(e, mode, net, seg)
                 stepper.restart()
             walker.span(stops, seg, last)
     return recorder, stepper.error, stepper.taken
