@@ -546,3 +546,13 @@ def test_matrix_free_radius_finds_the_leading_pair_of_a_clustered_spectrum(monke
     dense = law_radius(top, graphs, gains, top.verify)
     assert free.method == "Arnoldi" and dense.method == "dense" and free.size == dense.size > 1500
     assert free.rho == pytest.approx(dense.rho, rel=1e-5)
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 4, 6])
+def test_arpack_radius_of_small_maps(size):
+    """Below ARPACK's minimum dimension the map is formed; at and above it ARPACK: both give max |eig|."""
+    from uuvsynth.certificate.netperiod import NET_EIGS, _arpack
+
+    A = np.random.default_rng(size).standard_normal((size, size))
+    rho, why = _arpack(lambda x: A @ x, size, 10.0, np.ones(size), k=NET_EIGS)
+    assert why == "" and rho == pytest.approx(np.max(np.abs(np.linalg.eigvals(A))), rel=1e-6)

@@ -10,7 +10,8 @@ from .netmodel import DENSE_FLOW, _dense, _links, _Model
 from .netperiod import _arpack, _Window, _window, certified_period
 
 MEAN_SQUARE_LIMIT = 400  # lifted states up to which the second-moment map (their square) is computed
-MEAN_SQUARE_BUDGET = 5.0  # s for ARPACK on the second-moment map
+MEAN_SQUARE_BUDGET = 5.0  # s for ARPACK on the second-moment map ...
+MEAN_SQUARE_BASIS = 200  # ... in a Krylov basis of this many vectors (its Perron root is real: k = 1)
 
 
 class _Moments:
@@ -119,4 +120,4 @@ def mean_square_radius(topology, graphs, gains: Gains, settings=None, budget: fl
         X = np.real(x).reshape(D, D)
         return op((X + X.T) / 2).ravel()  # the map keeps symmetric matrices symmetric
 
-    return _arpack(matvec, D * D, budget, np.eye(D).ravel())[0]
+    return _arpack(matvec, D * D, budget, np.eye(D).ravel(), basis=MEAN_SQUARE_BASIS)[0]

@@ -2,8 +2,9 @@
 
 The state ``z = [x; h_s; h_c]`` and its dynamics ``dz/dt = M_σ z`` between two events (the layout is
 described in :mod:`uuvsynth.certificate.netcert`). The flows between events are dense exponentials of
-the ``(5 + 3) N``-state loop up to ``DENSE_FLOW`` states (about 250 followers), the action of the
-sparse exponential above.
+the ``(5 + 3) N``-state loop up to ``DENSE_FLOW`` states (about 250 followers); above, the exact
+per-follower flow of :class:`_LocalFlow` when sensing and comms are both impaired, else the action of
+the sparse exponential (``expm_multiply``).
 """
 
 from __future__ import annotations
@@ -139,15 +140,17 @@ class _LocalFlow:
 
     With sensing *and* comms impaired, every follower's ``x_i`` (``p, v, p̂, v̂, d̂``) sees its neighbours
     only through the held samples and packets ``h`` (its own estimate is current: ``d̃_i p̂_i``), so
-    ``M_σ = [[A_x, A_xh], [0, A_h]]`` with ``A_x`` block diagonal per follower and ``A_h`` zero, or
-    nilpotent (``q̇_p = q_v``, timestamped packets): ``A_h² = 0``. Then, with ``x`` held input
-    ``c(s) = A_xh (h + s A_h h)``,
+    ``M_σ = [[A_x, A_xh], [0, A_h]]`` where ``A_x``, in follower-major order, is block diagonal with one
+    ``b × b`` block ``A_i`` per follower (in the block-major layout: ``b × b`` blocks of diagonal
+    matrices), and ``A_h`` is zero, or nilpotent (``q̇_p = q_v``, timestamped packets): ``A_h² = 0``.
+    The held inputs then enter ``x`` as ``c(s) = A_xh (h + s A_h h)``, and
 
     ``x(τ) = Φ(τ) x + Γ₀(τ) A_xh h + Γ₁(τ) A_xh A_h h``,  ``h(τ) = h + τ A_h h``,
 
     ``Φ = e^{A_i τ}``, ``Γ₀ = ∫₀^τ e^{A_i(τ−s)} ds``, ``Γ₁ = ∫₀^τ e^{A_i(τ−s)} s ds`` from one Van Loan
-    exponential of ``[[A_i, I, 0], [0, 0, I], [0, 0, 0]]`` per distinct block (followers of equal
-    ``d̃_i`` share one). A product is then O(nnz + 25 N) per vector instead of a Krylov exponential of
+    exponential of ``[[A_i, I, 0], [0, 0, I], [0, 0, 0]]`` per distinct block and interval length τ
+    (followers of equal ``d̃_i`` share one). A product is then two or three sparse products and three
+    ``b × b`` blocks per follower (≤ 75 N multiply-adds) per vector, instead of a Krylov exponential of
     the whole (stiff, for gains scaled by 1/λ₀) loop.
     """
 
@@ -159,7 +162,8 @@ class _LocalFlow:
     @classmethod
     def of(cls, pieces, n: int, nx: int, nz: int) -> _LocalFlow | None:
         """From the generator's ``(rows, columns, block)`` pieces; None when a piece couples
-        followers between events (ideal sensing or comms: ``H`` acts on the current state)."""
+        followers between events (ideal sensing or comms: ``H`` acts on the current state) or the held
+        inputs' own dynamics are not nilpotent of order 2."""
         import scipy.sparse as sp
 
         b = nx // n
@@ -174,7 +178,7 @@ class _LocalFlow:
                 return None
             A[:, rows.start // n, cols.start // n] += m.diagonal()
         Axh = _assemble([(r, slice(c.start - nx, c.stop - nx), m) for r, c, m in held if r.start < nx], nx, True,
-                        cols=nz - nx)
+                        ncols=nz - nx)
         Ah = _assemble([(slice(r.start - nx, r.stop - nx), slice(c.start - nx, c.stop - nx), m)
                         for r, c, m in held if r.start >= nx], nz - nx, True)
         if (Ah @ Ah).count_nonzero():
@@ -209,9 +213,9 @@ class _LocalFlow:
         return np.einsum("iab,bik->aik", F, X).reshape(x.shape)
 
 
-def _assemble(pieces, size: int, sparse: bool, cols: int | None = None):
-    """Sum of ``(rows, columns, block)`` pieces into a (size, cols or size) matrix, NumPy or CSR."""
-    shape = (size, size if cols is None else cols)
+def _assemble(pieces, size: int, sparse: bool, ncols: int | None = None):
+    """Sum of ``(rows, columns, block)`` pieces into a (size, ncols or size) matrix, NumPy or CSR."""
+    shape = (size, size if ncols is None else ncols)
     if not sparse:
         out = np.zeros(shape)
         for rows, cols, m in pieces:

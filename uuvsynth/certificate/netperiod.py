@@ -169,9 +169,14 @@ def _radius(op: _PeriodMap, budget: float) -> Radius:
     return Radius(rho, "Arnoldi", op.size)
 
 
-def _arpack(matvec, size: int, budget: float, v0: np.ndarray, k: int = 1) -> tuple[float | None, str]:
-    """Largest |eigenvalue| of a linear map by ARPACK, converging the ``k`` largest (fewer on tiny maps),
-    or None with why (budget spent, no convergence)."""
+def _arpack(matvec, size: int, budget: float, v0: np.ndarray, k: int = 1, basis: int = NET_BASIS
+            ) -> tuple[float | None, str]:
+    """Largest |eigenvalue| of a linear map by ARPACK, converging the ``k`` largest (fewer on small
+    maps) in a Krylov basis of ``basis`` vectors, or None with why (budget spent, no convergence).
+    Maps of fewer than 4 dimensions, below ARPACK's minimum, are formed and ``eigvals`` used."""
+    if size < 4:
+        Phi = np.column_stack([matvec(e) for e in np.eye(size)])
+        return float(np.max(np.abs(np.linalg.eigvals(Phi)))), ""
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs
 
     deadline = time.perf_counter() + budget
@@ -186,7 +191,7 @@ def _arpack(matvec, size: int, budget: float, v0: np.ndarray, k: int = 1) -> tup
 
     lin = LinearOperator((size, size), matvec=timed, dtype=float)
     try:
-        vals = eigs(lin, k=max(1, min(k, size - 3)), which="LM", tol=ARNOLDI_TOL, ncv=min(size - 1, NET_BASIS),
+        vals = eigs(lin, k=max(1, min(k, size - 3)), which="LM", tol=ARNOLDI_TOL, ncv=min(size - 1, basis),
                     return_eigenvectors=False, v0=v0)
     except _Spent:
         return None, f"did not converge within the {budget:g} s budget"

@@ -210,7 +210,8 @@ class ExactLinear:
             else:
                 self.groups.append((A0, A1, e_u, rows))
         self._modal: dict = {}
-        self._cache: dict = {}
+        self._cache: dict = {}  # (mode, h, held kinds) → (pieces, maps) of one step
+        self._stacks: dict = {}  # (mode, dt, steps, held kinds) → the stacked maps of a span, or None
 
     @staticmethod
     def fits(n: int, sensing_held: bool, comms_held: bool) -> bool:
@@ -277,13 +278,18 @@ class ExactLinear:
 
     def _stacked(self, mode: int, dt: float, steps: tuple[int, ...], held) -> list | None:
         """The step maps of every group over each horizon ``steps · dt`` side by side (last axis
-        ``(horizon, component)``), cached; None where a horizon's Chebyshev series needs pieces."""
-        key = (mode, dt, steps, held is not None and held.y is not None, held is not None and held.rx_p is not None)
-        if key not in self._cache:
-            coupled, diagonal = self._coupling(held)[2:]
-            stacked = self._maps(mode, np.array(steps) * dt, coupled, diagonal, chebyshev.TOL)
-            self._cache[key] = None if stacked is None else _fused(stacked)
-        return self._cache[key]
+        ``(horizon, component)``), cached; None where stacking does not pay: the dense block of a mixed
+        coupling (its maps grow with the horizons, N²) and Chebyshev series (their length is set by the
+        longest horizon, so every horizon would cost as much as it)."""
+        s_held, c_held, coupled, diagonal = self._coupling(held)
+        key = (mode, dt, steps, s_held, c_held)
+        if key not in self._stacks:
+            stacked = None
+            if not (coupled and (diagonal or self.n > MODAL_LIMIT)):
+                maps = self._maps(mode, np.array(steps) * dt, coupled, diagonal, chebyshev.TOL)
+                stacked = None if maps is None else _fused(maps)
+            self._stacks[key] = stacked
+        return self._stacks[key]
 
     def _maps(self, mode: int, hs: np.ndarray, coupled: list, diagonal: list, tol: float) -> list | None:
         """The step maps over each horizon of ``hs`` of every group of rows, side by side (None: no
@@ -348,16 +354,16 @@ class ExactLinear:
             X = self._step(t0 + i * (h / pieces), maps, X, mode, d_base, held)[0]
         return X
 
-    def advance_span(self, t0: float, dt: float, steps: np.ndarray, X: np.ndarray, mode: int,
+    def advance_span(self, k0: int, dt: float, steps: np.ndarray, X: np.ndarray, mode: int,
                      d_base: np.ndarray, held=None) -> np.ndarray:
-        """The states at ``t0`` (``X`` itself) and at ``t0 + steps · dt`` (increasing whole steps), shape
+        """The states at grid index ``k0`` (``X`` itself) and at ``k0 + steps`` (increasing), shape
         ``(1 + len(steps),) + X.shape``, with ``held`` constant over the span.
 
         The same exact propagation as :meth:`advance` at each instant, but every chunk of up to
         ``HORIZONS`` instants is one product with the step maps from the chunk's start stacked side by
         side (the inputs' exosystem ψ is exact over any horizon): one right-hand side and one product
-        instead of one of each per instant. A chunk whose Chebyshev series would need pieces goes
-        instant by instant.
+        instead of one of each per instant. Where stacking does not pay (:meth:`_stacked`) the chunk
+        goes instant by instant. Times are ``(k0 + k) · dt``, as the step-by-step walk takes them.
         """
         out = np.empty((1 + len(steps),) + X.shape)
         out[0] = X
@@ -366,10 +372,10 @@ class ExactLinear:
             chunk = steps[c - 1:c - 1 + HORIZONS].tolist()
             maps = self._stacked(mode, dt, tuple(k - base for k in chunk), held)
             if maps is not None:
-                self._step(t0 + base * dt, maps, X, mode, d_base, held, out[c:c + len(chunk)])
+                self._step((k0 + base) * dt, maps, X, mode, d_base, held, out[c:c + len(chunk)])
             else:
                 for i, k in enumerate(chunk):
-                    out[c + i] = X = self.advance(t0 + base * dt, (k - base) * dt, X, mode, d_base, held)
+                    out[c + i] = X = self.advance((k0 + base) * dt, (k - base) * dt, X, mode, d_base, held)
                     base = k
             X, base = out[c + len(chunk) - 1], chunk[-1]
         return out
@@ -422,4 +428,3 @@ def _fused(maps: list) -> list:
             or len({rows.size for _, _, rows, _ in maps}) > 1:
         return maps
     return [("fused", None, np.concatenate([rows for _, _, rows, _ in maps]), np.stack([W for _, _, _, W in maps]))]
-

@@ -18,7 +18,8 @@ from .closedloop import ClosedLoop, Extras, Run
 from .integrate import StepPlan
 from .leader import Leader
 
-FLUSH = 256  # record instants gathered before one write (a span of a sampled network holds about ten)
+FLUSH = 256  # record instants gathered before one write (a span of a sampled network holds about ten) ...
+FLUSH_VALUES = 1 << 20  # ... or state values (8 MB; large fleets: a batch's arrays stay alive until written)
 PAIRWISE_LIMIT = 64  # vehicles (leader included): closest approach by all pairs up to this, KD-tree above
 
 
@@ -148,7 +149,7 @@ class Recorder:
             shape = (samples, R * n, N_DOF)
             self.arrays = {k: np.full(shape, np.nan) for k in ("p", "v", "d", "u", "nu", "tau", "tau_applied")}
             self.arrays["x_hat"] = np.empty((samples, R * n, N_DOF, 3))
-        self._pending, self._next, self._count = [], 0, 0
+        self._pending, self._next, self._count, self._values = [], 0, 0, 0
 
     def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
         """Record the instants ``t`` (J,) as records ``j, …, j + J − 1``: the states ``X``
@@ -162,14 +163,15 @@ class Recorder:
         self._pending.append((t, X, ex))
         self._next = j + len(t)
         self._count += len(t)
-        if self._count >= FLUSH:
+        self._values += X.size
+        if self._count >= FLUSH or self._values >= FLUSH_VALUES:
             self.flush()
 
     def flush(self) -> None:
         """Write the gathered records."""
         if not self._pending:
             return
-        pending, self._pending, self._count = self._pending, [], 0
+        pending, self._pending, self._count, self._values = self._pending, [], 0, 0
         if len(pending) == 1:
             t, X, ex = pending[0]
         else:

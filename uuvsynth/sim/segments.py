@@ -3,10 +3,11 @@
 Between two instants where the segment may change (a network event, a mode switch, a disturbance
 step) the mode, the step terms and the held network inputs are constant. :meth:`Walker.stepwise`
 crosses such a span step by step, recording at each record instant; :meth:`Walker.batched` does the
-same for a linear-only loop under exact propagation with arrays: it propagates the span, then
-evaluates the right-hand side, the limit checks and the records at all its instants at once (the
-same numbers: elementwise operations with a leading time axis). The per-instant Python overhead
-of the records and the limit checks was most of the exact path's time (docs/exact-propagation.md).
+same for a linear-only loop under exact propagation with arrays: it propagates the span from its
+start to all its instants at once (:meth:`~uuvsynth.sim.integrate.ExactLinear.advance_span`: the same
+exact transition as the steps, to rounding), then evaluates the right-hand side, the limit checks
+and the records at all of them (elementwise operations with a leading time axis). The per-instant
+Python overhead was most of the exact path's time (docs/exact-propagation.md).
 A span where an input limit binds, or whose state is not finite, is re-done step by step, which
 falls back to RK4 or reports the breakdown exactly as it always did.
 """
@@ -67,7 +68,7 @@ class Walker:
         """The span as one batch; False (nothing changed) when a limit binds or a record is not finite."""
         stepper, dt = self.stepper, self.grid.dt
         at = _instants(stops, self.stepper.steps.multiple)
-        states = stepper.propagator.advance_span(at[0] * dt, dt, at[1:] - at[0], stepper.X, seg.mode, seg.d_base,
+        states = stepper.propagator.advance_span(int(at[0]), dt, at[1:] - at[0], stepper.X, seg.mode, seg.d_base,
                                                  seg.held)  # (instants, …), the start first
         sample = self.grid.is_sample[at]
         if not last:

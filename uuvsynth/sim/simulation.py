@@ -206,7 +206,7 @@ def _progress(progress: Callable[[float], None] | None, n_steps: int) -> Callabl
     def tell(k: int) -> None:
         if progress is not None and k >= due[0]:
             progress(k / n_steps)
-            due[0] += every
+            due[0] = (k // every + 1) * every  # a batch may cross several due points at once
     return tell
 
 
