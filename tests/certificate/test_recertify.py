@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import yaml
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from uuvsynth.certificate.recertify import Deployed, certify_analysis, certify_gains, with_network
@@ -123,6 +123,7 @@ def abscissa_error(M: np.ndarray) -> float:
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.floats(-50, 50), min_size=3, max_size=3), st.lists(st.floats(-20, 20), min_size=2, max_size=2),
        st.floats(1e-4, 30))
+@example(L=[0.25, 1e-09, 0.0], K=[0.0, 0.0], lam=1.0)  # a root at 0 (l₃ = 0): was reported as decay −1e12
 def test_closed_form_decay_equals_the_eigenvalues_of_the_blocks(L, K, lam):
     """Roots of the characteristic polynomials (closed form, polished) against LAPACK's eigvals.
 

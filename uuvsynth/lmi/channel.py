@@ -115,11 +115,12 @@ def _cubic_max_real(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
         better = np.abs(f_trial) < np.abs(f)
         r, f = np.where(better, trial, r), np.where(better, f_trial, f)
     # The other two roots solve s² + β s + γ = 0 with a = β − r, b = γ − rβ, c = −rγ (division by s − r):
-    # β = a + r, γ = b + rβ, unless r dominates them (|r|³ > 8|c|, so |r| > 2√|γ|): then a + r cancels,
-    # losing |a|/|β| of β's digits (1e-10 relative for a pair at −1e-3 beside a root at −1e4), and
-    # Vieta's γ = −c/r, β = (γ − b)/r keep them.
+    # β = a + r, γ = b + rβ, unless r dominates them (|r|³ > 8|c|, so |r| > 2√|γ|, and a + r cancels:
+    # |β| < |r|/2): then a + r loses |a|/|β| of β's digits (1e-10 relative for a pair at −1e-3 beside
+    # a root at −1e4), and Vieta's γ = −c/r, β = (γ − b)/r keep them. (Without the cancellation test a
+    # root r ≈ 0 of a cubic with c = 0 counted as dominant, and β = −b/r blew up.)
     beta, gamma = a + r, b + r * (a + r)
-    dominant = np.abs(r) ** 3 > 8 * np.abs(c)
+    dominant = (np.abs(r) ** 3 > 8 * np.abs(c)) & (np.abs(beta) < np.abs(r) / 2)
     with np.errstate(divide="ignore", invalid="ignore"):
         g_v = -c / np.where(dominant, r, 1.0)
         beta = np.where(dominant, (g_v - b) / np.where(dominant, r, 1.0), beta)
