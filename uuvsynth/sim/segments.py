@@ -104,10 +104,6 @@ def _instants(stops: np.ndarray, multiple: int) -> np.ndarray:
     """The grid indices a batch reaches: ``stops[0]``, then every ``multiple`` steps from each stop
     to the next, and that stop."""
     stops = np.asarray(stops, dtype=int)
-    if stops.size == 2:  # one interval (a sampled network's span): its steps, the last one cut at the stop
-        at = stops[0] + multiple * np.arange(-(-(stops[1] - stops[0]) // multiple) + 1)
-        at[-1] = stops[1]
-        return at
     counts = -(-np.diff(stops) // multiple)  # steps from each stop to the next
     if (counts == 1).all():
         return stops
