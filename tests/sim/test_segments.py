@@ -78,10 +78,13 @@ def _assert_same(a, b):
                                            err_msg=key)
 
 
-@pytest.mark.parametrize("actuators", ["none", "binding"])
+@pytest.mark.parametrize("actuators", ["none", "preset", "binding"])
 def test_batched_spans_equal_the_step_by_step_walk(realistic, monkeypatch, actuators):
-    kw = {} if actuators == "none" else {"actuators": ActuatorSettings(accel_limit=(4.0,) * 5),
-                                         "start": StartSettings(spread=3.0, yaw=0.05)}
+    """Without limits the records' right-hand side is evaluated later, many spans at once; with the
+    config's preset (checked, not binding) and with a binding limit it is evaluated per span."""
+    kw = {"none": {"actuators": ActuatorSettings()}, "preset": {},
+          "binding": {"actuators": ActuatorSettings(accel_limit=(4.0,) * 5),
+                      "start": StartSettings(spread=3.0, yaw=0.05)}}[actuators]
     batched, stepwise = _both(realistic, monkeypatch, **kw)
     assert batched[0].integration.plan.method == "exact"
     if actuators == "binding":  # the limit does bind somewhere, so some spans fall back
@@ -107,4 +110,17 @@ def test_an_ideal_network_batches_its_graph_products(realistic, monkeypatch):
     batched, stepwise = _both(realistic, monkeypatch, sensing=SensingSettings(), comms=CommsSettings(),
                               actuators=ActuatorSettings())
     assert batched[0].integration.plan.method == "exact"
+    _assert_same(batched, stepwise)
+
+
+@pytest.mark.parametrize("ideal", ["sensing", "comms"])
+def test_one_ideal_channel_batches_its_records(realistic, monkeypatch, ideal):
+    """One channel held, the other exact: the records of many spans (several modes, held inputs of
+    one pattern) are evaluated together, and agree with the walk that evaluates each instant alone."""
+    from uuvsynth.io.scenario import CommsSettings, SensingSettings
+
+    kw = {"sensing": SensingSettings()} if ideal == "sensing" else {"comms": CommsSettings()}
+    batched, stepwise = _both(realistic, monkeypatch, actuators=ActuatorSettings(), **kw)
+    assert batched[0].integration.plan.method == "exact"
+    assert np.unique(batched[0].mode).size > 1  # the records of one write span several modes
     _assert_same(batched, stepwise)

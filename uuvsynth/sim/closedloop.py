@@ -97,11 +97,38 @@ class Held:
 
 @dataclass(frozen=True)
 class Segment:
-    """What the right-hand side holds constant between two events."""
+    """What the right-hand side holds constant between two events.
 
-    mode: int
+    :meth:`stack` makes one Segment of several, each field with a leading axis of instants (``mode``
+    (J,), ``d_base`` (J, R·N, 5), the held inputs (J, R·N, 5) and ``t_ref`` (J, 1, 1)): the
+    right-hand side of a batch of instants from different segments, for records taken together.
+    """
+
+    mode: int | np.ndarray
     d_base: np.ndarray  # (R·N, 5) constant and step parts of the disturbance
     held: Held | None = None
+
+    @property
+    def pattern(self) -> tuple[bool, ...]:
+        """Which held inputs this segment has (segments stack only with their own pattern)."""
+        h = self.held
+        return (h is None,) if h is None else (False, h.y is None, h.rx_p is None, h.rx_v is None, h.t_ref is None)
+
+    @staticmethod
+    def stack(segments, counts) -> Segment:
+        """``segments`` of one pattern, each repeated for its ``counts`` instants, as one Segment."""
+        counts = np.asarray(counts)
+
+        def per_instant(values) -> np.ndarray:
+            return np.repeat(np.stack(values), counts, axis=0)
+
+        held = None
+        if segments[0].held is not None:
+            h = [s.held for s in segments]
+            field = lambda name: None if getattr(h[0], name) is None else per_instant([getattr(x, name) for x in h])  # noqa: E731
+            held = Held(field("y"), field("rx_p"), field("rx_v"),
+                        None if h[0].t_ref is None else per_instant([x.t_ref for x in h])[:, None, None])
+        return Segment(np.repeat([s.mode for s in segments], counts), per_instant([s.d_base for s in segments]), held)
 
 
 @dataclass(frozen=True)
@@ -172,10 +199,11 @@ class ClosedLoop:
             import scipy.sparse as sp
 
             self.H = [sp.block_diag([g.H] * R, format="csr") for g in graphs]
-        self.b = [np.tile(g.b, R)[:, None] for g in graphs]
-        self.dtilde = [np.tile(g.degree + g.b, R)[:, None] for g in graphs]  # diagonal of H
+        # per mode, stacked: indexed by a mode (one segment) or by an array of modes (one per instant)
+        self.b = np.stack([np.tile(g.b, R)[:, None] for g in graphs])
+        self.dtilde = np.stack([np.tile(g.degree + g.b, R)[:, None] for g in graphs])  # diagonal of H
         self.offsets = np.tile(offsets, (R, 1))
-        self.Hr = [self.apply(k, self.offsets) for k in range(len(graphs))]  # formation term H r
+        self.Hr = np.stack([self.apply(k, self.offsets) for k in range(len(graphs))])  # formation term H r
         self.sines = [(omega, phase, np.tile(a, (R, 1))) for omega, phase, a in sines]
         deso = np.array([r.law == "deso" for r in runs])
         self.deso = col(deso)
@@ -196,8 +224,15 @@ class ClosedLoop:
         self.use_applied = actuators.deso_input == "applied" and actuators.limited
         self.leader = leader
 
-    def apply(self, mode: int, Z: np.ndarray) -> np.ndarray:
-        """``H_σ`` of each run applied to its rows of ``Z``, shape (R·N, m) or (J, R·N, m)."""
+    def apply(self, mode: int | np.ndarray, Z: np.ndarray) -> np.ndarray:
+        """``H_σ`` of each run applied to its rows of ``Z``, shape (R·N, m) or (J, R·N, m) (then
+        ``mode`` may be an array (J,): each instant under its own mode)."""
+        if not isinstance(mode, int | np.integer):
+            out = np.empty_like(Z)
+            for k in np.unique(mode):
+                at = mode == k
+                out[at] = self.apply(int(k), Z[at])
+            return out
         H = self.H[mode]
         if self.dense:
             return np.matmul(H, Z.reshape(-1, self.n, Z.shape[-1])).reshape(Z.shape)

@@ -112,6 +112,7 @@ class Network:
         self._signals = {key: _Signal(timing) for key, timing in (("sensing", self.sensing), ("comms", self.comms))
                          if timing is not None}
         self.scale = np.array([sensing.noise] * 3 + [sensing.angle_noise] * 2)
+        self.noisy = bool(self.scale.any())
         self.loss, self.extrapolate, self.dt = comms.loss, comms.extrapolate, dt
         self.t_ref = None  # time of the last change of a held input
         self.noise_rng = [stream(s, NOISE_STREAM) for s in seeds]
@@ -141,7 +142,7 @@ class Network:
 
     def _measure(self, X: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, ...]:
         noise = np.zeros((len(self.noise_rng), self.links.count, 5))
-        if self.scale.any():
+        if self.noisy:
             for draw, rng in zip(noise, self.noise_rng):
                 rng.standard_normal(out=draw)
             noise *= self.scale

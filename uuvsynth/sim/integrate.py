@@ -199,6 +199,7 @@ class ExactLinear:
         w0[0] = 1.0
         w0[3::2] = 1.0  # cos(0) = 1
         self.nw, self.S, self.w0 = nw, S, w0
+        self.formation = -loop.k1 * loop.Hr  # the formation term of (57)/(101) per mode, (modes, R·N, 5)
         # Runs of one law share their blocks: one group of rows per distinct (A0, A1).
         self.groups: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         for r, (A0, A1, e_u) in enumerate(parts):
@@ -326,7 +327,7 @@ class ExactLinear:
         lp = self.loop
         b, vel, p0 = lp.b[mode], lp.leader.velocity, lp.leader.p(t0)
         C = np.zeros(d_base.shape + (self.nw, 5))
-        C[:, :, 0, 3] = -lp.k1 * lp.Hr[mode]  # the formation term of (57)/(101)
+        C[:, :, 0, 3] = self.formation[mode]
         if held is not None and held.y is not None:
             C[:, :, 0, 0] = held.y
         else:  # Σ_j a_ij(p_i − p_j) + b_i(p_i − p_0(t)): the leader's part is known

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..io.yamlio import N_DOF
 from .actuators import Actuators
-from .closedloop import ClosedLoop, Extras, Run
+from .closedloop import ClosedLoop, Extras, Run, Segment
 from .integrate import StepPlan
 from .leader import Leader
 
@@ -149,19 +149,22 @@ class Recorder:
             shape = (samples, R * n, N_DOF)
             self.arrays = {k: np.full(shape, np.nan) for k in ("p", "v", "d", "u", "nu", "tau", "tau_applied")}
             self.arrays["x_hat"] = np.empty((samples, R * n, N_DOF, 3))
-        self._pending, self._next, self._count, self._values = [], 0, 0, 0
+        self._pending, self._next, self._count, self._values, self._kind = [], 0, 0, 0, None
 
-    def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
+    def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras | None = None, seg: Segment | None = None) -> None:
         """Record the instants ``t`` (J,) as records ``j, …, j + J − 1``: the states ``X``
         ((J, R·N, 5, K), or (R·N, 5, K) for one instant, copied) and the right-hand side's extras of
-        the same. Consecutive records are gathered and written ``FLUSH`` instants at a time, in one
-        vectorised pass (:meth:`flush`; reading a trajectory flushes)."""
-        if self._pending and j != self._next:
+        the same, or the ``seg`` they are under (linear batches: the extras of all gathered records
+        are then evaluated together, one right-hand side for many spans). Consecutive records are
+        gathered and written ``FLUSH`` instants at a time, in one vectorised pass (:meth:`flush`;
+        reading a trajectory flushes)."""
+        kind = None if seg is None else seg.pattern  # records stack with records of their own kind
+        if self._pending and (j != self._next or kind != self._kind):
             self.flush()
         if X.ndim == 3:  # one instant of a stepwise walk, whose state moves on in place
             X, ex = X[None].copy(), Extras(*(None if a is None else a[None].copy() for a in ex.parts))
-        self._pending.append((t, X, ex))
-        self._next = j + len(t)
+        self._pending.append((t, X, ex if seg is None else seg))
+        self._next, self._kind = j + len(t), kind
         self._count += len(t)
         self._values += X.size
         if self._count >= FLUSH or self._values >= FLUSH_VALUES:
@@ -172,12 +175,12 @@ class Recorder:
         if not self._pending:
             return
         pending, self._pending, self._count, self._values = self._pending, [], 0, 0
-        if len(pending) == 1:
-            t, X, ex = pending[0]
+        times, states, given = zip(*pending)
+        t, X = _joined(times), _joined(states)
+        if self._kind is not None:  # the extras of every gathered record: one right-hand side
+            ex = self.loop.extras(t[:, None, None], X, Segment.stack(given, [a.size for a in times]))
         else:
-            t, X = np.concatenate([p[0] for p in pending]), np.concatenate([p[1] for p in pending])
-            ex = Extras(*(None if parts[0] is None else np.concatenate(parts)
-                          for parts in zip(*(p[2].parts for p in pending))))
+            ex = Extras(*(None if a[0] is None else _joined(a) for a in zip(*(e.parts for e in given))))
         self._write(self._next - len(t), t, X, ex)
 
     def _write(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras) -> None:
@@ -230,6 +233,11 @@ class Recorder:
                 arrays.update(nu=a["nu"][:, rows], tau=a["tau"][:, rows], tau_applied=a["tau_applied"][:, rows])
         return Trajectory(run.model, run.law, seed, t, modes, series, self.loop.leader, integration, offsets=offsets,
                           **arrays)
+
+
+def _joined(arrays) -> np.ndarray:
+    """The arrays end to end along their first axis (one alone is not copied)."""
+    return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
 def _max_norm(a: np.ndarray) -> np.ndarray:

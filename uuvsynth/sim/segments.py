@@ -6,8 +6,10 @@ crosses such a span step by step, recording at each record instant; :meth:`Walke
 same for a linear-only loop under exact propagation with arrays: it propagates the span from its
 start to all its instants at once (:meth:`~uuvsynth.sim.integrate.ExactLinear.advance_span`: the same
 exact transition as the steps, to rounding), then evaluates the right-hand side, the limit checks
-and the records at all of them (elementwise operations with a leading time axis). The per-instant
-Python overhead was most of the exact path's time (docs/exact-propagation.md).
+and the records at all of them (elementwise operations with a leading time axis). Without an input
+limit there is nothing to check, and the records' right-hand side waits for the recorder: it is
+evaluated for many spans at once, each instant under its own segment (:meth:`Segment.stack`). The
+per-instant and per-span Python overhead was most of the exact path's time (docs/exact-propagation.md).
 A span where an input limit binds, or whose state is not finite, is re-done step by step, which
 falls back to RK4 or reports the breakdown exactly as it always did.
 """
@@ -73,23 +75,29 @@ class Walker:
         sample = self.grid.is_sample[at]
         if not last:
             sample[-1] = False
-        check = np.ones(at.size, dtype=bool) if stepper.fallback is not None else sample
-        rows = _positions(check)
-        if rows is not None:
-            X = states[rows]
-            extras = self.loop.extras((at[rows] * dt)[:, None, None], X, seg)
-            if stepper.fallback is not None and np.any(np.abs(extras.u) > self.loop.act.accel_limit):
+        if stepper.fallback is None:  # nothing to check but the records: their extras come later, in bulk
+            rows = _positions(sample)
+            if rows is not None:
+                X = states[rows]
+                if not np.isfinite(X).all():  # a non-finite state stays so: the walk reports where it began
+                    return False
+                self._record(at[sample] * dt, X, seg=seg)
+        else:
+            X = states
+            extras = self.loop.extras((at * dt)[:, None, None], X, seg)
+            if np.any(np.abs(extras.u) > self.loop.act.accel_limit) or not np.isfinite(X).all():
                 return False
-            if not np.isfinite(X).all():  # a non-finite state stays so: the walk reports where it began
-                return False
-            keep = _positions(sample[check])
+            keep = _positions(sample)
             if keep is not None:
-                t = at[sample] * dt
-                self.recorder.add(self.j, t, X[keep], _rows(extras, keep))
-                self.j += t.size
+                self._record(at[sample] * dt, X[keep], _rows(extras, keep))
         stepper.X, stepper.k1, stepper.taken = states[-1].copy(), None, stepper.taken + at.size - 1
         self.tell(int(at[-1]))
         return True
+
+
+    def _record(self, t: np.ndarray, X: np.ndarray, extras: Extras | None = None, seg: Segment | None = None) -> None:
+        self.recorder.add(self.j, t, X, extras, seg)
+        self.j += t.size
 
 
 def _positions(flags: np.ndarray) -> slice | np.ndarray | None:
@@ -104,7 +112,7 @@ def _instants(stops: np.ndarray, multiple: int) -> np.ndarray:
     """The grid indices a batch reaches: ``stops[0]``, then every ``multiple`` steps from each stop
     to the next, and that stop."""
     stops = np.asarray(stops, dtype=int)
-    counts = -(-np.diff(stops) // multiple)  # steps from each stop to the next
+    counts = -(-(stops[1:] - stops[:-1]) // multiple)  # steps from each stop to the next
     if (counts == 1).all():
         return stops
     first = np.repeat(np.cumsum(counts) - counts, counts)
