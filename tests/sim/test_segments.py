@@ -124,3 +124,38 @@ def test_one_ideal_channel_batches_its_records(realistic, monkeypatch, ideal):
     assert batched[0].integration.plan.method == "exact"
     assert np.unique(batched[0].mode).size > 1  # the records of one write span several modes
     _assert_same(batched, stepwise)
+
+
+@pytest.mark.parametrize("network", ["realistic", "ideal"])
+def test_records_evaluated_together_equal_each_span_alone(realistic, monkeypatch, network):
+    """The recorder evaluates the right-hand side of many spans' records at once (a Segment.stack:
+    each instant under its own mode, step terms and held inputs); elementwise, so the same numbers
+    bit for bit as evaluating each span under its own segment."""
+    from uuvsynth.io.scenario import CommsSettings, SensingSettings
+    from uuvsynth.sim import records, simulation
+    from uuvsynth.sim.closedloop import Segment
+
+    top, graphs, gains, base = realistic
+    kw = {"actuators": ActuatorSettings()}
+    if network == "ideal":
+        monkeypatch.setattr(simulation, "LARGE_FLEET", 1)
+        kw.update(sensing=SensingSettings(), comms=CommsSettings())
+    seen, add = [], records.Recorder.add
+
+    def spy(self, j, t, X, ex=None, seg=None):
+        if seg is not None:
+            seen.append((self.loop, t, X.copy(), seg))
+        add(self, j, t, X, ex, seg)
+
+    monkeypatch.setattr(records.Recorder, "add", spy)
+    simulate_runs(top, graphs, gains, RUNS, settings=replace(base, **kw), record=True)
+    loop = seen[0][0]
+    assert len({s.mode for *_, s in seen}) > 1  # several spans, under several modes
+    t, X = np.concatenate([e[1] for e in seen]), np.concatenate([e[2] for e in seen])
+    together = loop.extras(t[:, None, None], X, Segment.stack([e[3] for e in seen], [e[1].size for e in seen]))
+    alone = [loop.extras(ti[:, None, None], Xi, s) for _, ti, Xi, s in seen]
+    for k, part in enumerate(together.parts):
+        if part is None:
+            assert all(a.parts[k] is None for a in alone)
+            continue
+        np.testing.assert_array_equal(part, np.concatenate([a.parts[k] for a in alone]))

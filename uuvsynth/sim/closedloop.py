@@ -81,7 +81,8 @@ class Run:
 
 @dataclass(frozen=True)
 class Held:
-    """Network inputs held between events, each ``(R·N, 5)``; None means continuous and ideal.
+    """Network inputs held between events, each ``(R·N, 5)``; None means continuous and ideal
+    (stacked per instant by :meth:`Segment.stack`: ``(J, R·N, 5)``, ``t_ref`` ``(J, 1, 1)``).
 
     ``y = Σ_j a_ij m_ij + b_i m_i0`` from the measured relative positions (56); ``rx_p``, ``rx_v``
     are ``Σ_j a_ij q_j + b_i q_0`` over the last packets received, with ``q = p̂, v̂`` of DESO
@@ -105,7 +106,7 @@ class Segment:
     """
 
     mode: int | np.ndarray
-    d_base: np.ndarray  # (R·N, 5) constant and step parts of the disturbance
+    d_base: np.ndarray  # (R·N, 5) constant and step parts of the disturbance ((J, R·N, 5) stacked)
     held: Held | None = None
 
     @property
@@ -248,7 +249,7 @@ class ClosedLoop:
         v_non = kin.apply(X[self.n_lin:, :, 1])
         return np.concatenate([X[:self.n_lin, :, 1], v_non]) if self.n_lin else v_non
 
-    def _network(self, t: float, X: np.ndarray, v: np.ndarray, seg: Segment):
+    def _network(self, t, X: np.ndarray, v: np.ndarray, seg: Segment):
         """``(e_p, e_v, ζ)``: relative position and velocity terms of the laws, and the DESO's ζ."""
         k, held = seg.mode, seg.held
         b, p0, v0 = self.b[k], self.leader.p(t), self.leader.v(t)
@@ -269,7 +270,7 @@ class ClosedLoop:
         e_p = (rel_p if self.all_deso else np.where(self.deso, rel_p, y)) - self.Hr[k]
         return e_p, rel_v, rel_p - y
 
-    def _law(self, t: float, X: np.ndarray, v: np.ndarray, seg: Segment) -> tuple[np.ndarray, np.ndarray]:
+    def _law(self, t, X: np.ndarray, v: np.ndarray, seg: Segment) -> tuple[np.ndarray, np.ndarray]:
         """``(u, ζ)``: the commanded input of (57) with estimates, (101) with true relative states."""
         e_p, e_v, zeta = self._network(t, X, v, seg)
         u = self.k1 * e_p + self.k2 * e_v
@@ -279,14 +280,14 @@ class ClosedLoop:
             u -= self.deso * X[..., 4]
         return u, zeta
 
-    def _disturbance(self, t: float, seg: Segment) -> np.ndarray:
+    def _disturbance(self, t, seg: Segment) -> np.ndarray:
         """``d_i(t)``: the segment's constant and step parts plus the sines, (R·N, 5) (or (J, R·N, 5))."""
         d = seg.d_base
         for omega, phase, a in self.sines:
             d = d + np.sin(omega * t + phase) * a
         return d
 
-    def _plant(self, t: float, X: np.ndarray, v: np.ndarray, u: np.ndarray, kin: Kinematics | None,
+    def _plant(self, t, X: np.ndarray, v: np.ndarray, u: np.ndarray, kin: Kinematics | None,
                seg: Segment, dX: np.ndarray) -> _Forces:
         """The plants' rates into ``dX`` (components 0, 1 and the lag's 5) under the input ``u``.
 
@@ -332,8 +333,9 @@ class ClosedLoop:
     def rates(self, t, X: np.ndarray, seg: Segment, full: bool = False):
         """``dX/dt`` at time t (and the :class:`Extras` with ``full``): law, plant, observer.
 
-        Linear-only loops also take a batch of instants of one segment: ``t`` of shape (J, 1, 1) and
-        ``X`` of shape (J, R·N, 5, K), every result then with the leading axis J (the same numbers).
+        Linear-only loops also take a batch of instants: ``t`` of shape (J, 1, 1) and ``X`` of shape
+        (J, R·N, 5, K), under one segment or under a :meth:`Segment.stack` of several (one per
+        instant); every result then has the leading axis J (the same numbers as one at a time).
         """
         return self._evaluate(t, X, seg, full, observer=True)
 

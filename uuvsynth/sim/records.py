@@ -8,7 +8,6 @@ arrays are stored only when asked (``full``). :meth:`Recorder.trajectory` cuts o
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -153,9 +152,10 @@ class Recorder:
 
     def add(self, j: int, t: np.ndarray, X: np.ndarray, ex: Extras | None = None, seg: Segment | None = None) -> None:
         """Record the instants ``t`` (J,) as records ``j, …, j + J − 1``: the states ``X``
-        ((J, R·N, 5, K), or (R·N, 5, K) for one instant, copied) and the right-hand side's extras of
-        the same, or the ``seg`` they are under (linear batches: the extras of all gathered records
-        are then evaluated together, one right-hand side for many spans). Consecutive records are
+        ((J, R·N, 5, K), or (R·N, 5, K) for one instant with its extras, copied) and the right-hand
+        side's extras of the same, or the ``seg`` they are under (linear batches, not copied: the
+        extras of all gathered records are then evaluated together, one right-hand side for many
+        spans, at the next write). Consecutive records are
         gathered and written ``FLUSH`` instants at a time, in one vectorised pass (:meth:`flush`;
         reading a trajectory flushes)."""
         kind = None if seg is None else seg.pattern  # records stack with records of their own kind
@@ -176,7 +176,7 @@ class Recorder:
             return
         pending, self._pending, self._count, self._values = self._pending, [], 0, 0
         times, states, given = zip(*pending)
-        t, X = _joined(times), _joined(states)
+        t, X = _joined(times), _component_major(states)
         if self._kind is not None:  # the extras of every gathered record: one right-hand side
             ex = self.loop.extras(t[:, None, None], X, Segment.stack(given, [a.size for a in times]))
         else:
@@ -240,25 +240,36 @@ def _joined(arrays) -> np.ndarray:
     return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
+def _component_major(states) -> np.ndarray:
+    """The states (each (J, R·N, 5, K)) end to end along time, stored component-major: each
+    ``X[..., c]`` is contiguous. The right-hand side and the measures read one component at a time,
+    and on many stacked runs a strided component costs a pass over the whole state."""
+    shape = (sum(len(x) for x in states),) + states[0].shape[1:]
+    out = np.empty(shape[-1:] + shape[:-1])
+    j = 0
+    for x in states:
+        out[:, j:j + len(x)] = np.moveaxis(x, -1, 0)
+        j += len(x)
+    return np.moveaxis(out, 0, -1)
+
+
 def _max_norm(a: np.ndarray) -> np.ndarray:
     """``max_i ‖a[…, r, i]‖`` of each run r: (…, R, N, m) → (…, R), the values of ``np.linalg.norm(a, axis=-1)
     .max(axis=-1)`` without its per-call overhead (√ is monotonic and correctly rounded: √max = max √, bit for bit)."""
     return np.sqrt(np.add.reduce(a * a, axis=-1).max(axis=-1))
 
 
-@lru_cache(maxsize=8)
-def _pairs(m: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.triu_indices(m, k=1)
-
-
 def _closest(pos: np.ndarray, leader: np.ndarray) -> np.ndarray:
     """Smallest distance between two vehicles (leader included) of each run and instant:
     pos (J, R, N, 3), leader (J, 1, 1, 3) → (J, R)."""
     allpos = np.concatenate([np.broadcast_to(leader, pos.shape[:2] + (1, 3)), pos], axis=2)
-    if allpos.shape[2] <= PAIRWISE_LIMIT:
-        i, j = _pairs(allpos.shape[2])
-        diff = allpos[:, :, i] - allpos[:, :, j]
-        return np.sqrt(np.add.reduce(diff * diff, axis=3).min(axis=2))  # √ is monotonic: √min = min √
+    m = allpos.shape[2]
+    if m <= PAIRWISE_LIMIT:
+        d2 = np.full(allpos.shape[:2], np.inf)
+        for a in range(m - 1):  # the pairs (a, b > a) by slices: no gathered copies of the positions
+            diff = allpos[:, :, a + 1:] - allpos[:, :, a:a + 1]
+            np.minimum(d2, np.add.reduce(diff * diff, axis=3).min(axis=2), out=d2)
+        return np.sqrt(d2)  # √ is monotonic: √min = min √
     from scipy.spatial import cKDTree
 
     return np.array([[cKDTree(x).query(x, k=2)[0][:, 1].min() for x in runs] for runs in allpos])

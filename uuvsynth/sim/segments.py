@@ -94,7 +94,6 @@ class Walker:
         self.tell(int(at[-1]))
         return True
 
-
     def _record(self, t: np.ndarray, X: np.ndarray, extras: Extras | None = None, seg: Segment | None = None) -> None:
         self.recorder.add(self.j, t, X, extras, seg)
         self.j += t.size

@@ -232,6 +232,7 @@ def _integrate(sc: Scenario, steps: StepPlan, fallback: StepPlan | None, record:
                 seg = sc.segment(e, mode, net, seg)
                 stepper.restart()
             walker.span(stops, seg, last)
+        recorder.flush()  # the last records' right-hand side, under the same error state
     return recorder, stepper.error, stepper.taken
 
 
