@@ -155,9 +155,8 @@ class Recorder:
         ((J, R·N, 5, K), or (R·N, 5, K) for one instant with its extras, copied) and the right-hand
         side's extras of the same, or the ``seg`` they are under (linear batches, not copied: the
         extras of all gathered records are then evaluated together, one right-hand side for many
-        spans, at the next write). Consecutive records are
-        gathered and written ``FLUSH`` instants at a time, in one vectorised pass (:meth:`flush`;
-        reading a trajectory flushes)."""
+        spans, at the next write). Consecutive records are gathered and written ``FLUSH`` instants
+        at a time, in one vectorised pass (:meth:`flush`; reading a trajectory flushes)."""
         kind = None if seg is None else seg.pattern  # records stack with records of their own kind
         if self._pending and (j != self._next or kind != self._kind):
             self.flush()
