@@ -123,12 +123,14 @@ class Segment:
         def per_instant(values) -> np.ndarray:
             return np.repeat(np.stack(values), counts, axis=0)
 
+        def field(name: str) -> np.ndarray | None:  # one held input of every segment (None: not held)
+            values = [getattr(s.held, name) for s in segments]
+            return None if values[0] is None else per_instant(values)
+
         held = None
         if segments[0].held is not None:
-            h = [s.held for s in segments]
-            field = lambda name: None if getattr(h[0], name) is None else per_instant([getattr(x, name) for x in h])  # noqa: E731
-            held = Held(field("y"), field("rx_p"), field("rx_v"),
-                        None if h[0].t_ref is None else per_instant([x.t_ref for x in h])[:, None, None])
+            t_ref = field("t_ref")
+            held = Held(field("y"), field("rx_p"), field("rx_v"), None if t_ref is None else t_ref[:, None, None])
         return Segment(np.repeat([s.mode for s in segments], counts), per_instant([s.d_base for s in segments]), held)
 
 
