@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import uuvsynth
-from uuvsynth.certificate.netcert import network_certificate, network_margins
+from uuvsynth.certificate.network import network_certificate, network_margins
 from uuvsynth.errors import SimulationError
 from uuvsynth.lmi.channel import Gains
 from uuvsynth.report.certification import margins_document

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 from click.testing import CliRunner
 
 from uuvsynth.io.config import parse_topology
 
 from helpers import TWO_MODE_COUNTEREXAMPLE
+
+# Every test computes afresh: results kept by earlier runs (uuvsynth.io.cache) are not reused, and none
+# are kept; the cache's own tests point it at a temporary directory.
+os.environ["UUVSYNTH_CACHE"] = "off"
 
 
 @pytest.fixture(scope="session")

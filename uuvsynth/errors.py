@@ -6,10 +6,16 @@ from __future__ import annotations
 class UuvsynthError(Exception):
     """Base class: every error uuvsynth raises on purpose.
 
-    The message is one line meant for the user; ``exit_code`` is the code of SPEC B3.
+    The message is one line meant for the user; ``exit_code`` is the code of SPEC B3. ``follow_up``
+    is data, not words: a :class:`~uuvsynth.certificate.verdict.Hint` naming the analysis that shows
+    more (the command line phrases it as its command); None when there is none.
     """
 
     exit_code = 2
+
+    def __init__(self, message: str = "", *, follow_up=None):
+        super().__init__(message)
+        self.follow_up = follow_up
 
 
 class ConfigError(UuvsynthError):

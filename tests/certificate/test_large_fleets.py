@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uuvsynth.certificate import arnoldi, periodic
+from uuvsynth.certificate import periodic, radius
 from uuvsynth.certificate.recertify import Deployed, certify_analysis
 from uuvsynth.graph import spectra
 from uuvsynth.graph.spectra import analyze
@@ -50,8 +50,8 @@ def test_modal_arnoldi_monodromy_equals_dense(path, monkeypatch):
     assert dense.method == "dense" and modal.method == "modal Arnoldi"
     # ARPACK is asked for ARNOLDI_TOL relative accuracy; the margin covers a hundred times that
     for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * arnoldi.ARNOLDI_TOL * max(x, 1e-300)
-    assert modal.limit == 1.0 - periodic.ARNOLDI_MARGIN < dense.limit
+        assert abs(x - y) <= 10 * radius.ARNOLDI_TOL * max(x, 1e-300)
+    assert modal.limit == 1.0 - radius.ARNOLDI_MARGIN < dense.limit
 
 
 @pytest.mark.slow

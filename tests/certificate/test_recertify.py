@@ -181,7 +181,14 @@ def paper_gains(tmp_path_factory, cli):
 def test_certify_gains_accepts_the_paper_and_rejects_a_diverging_schedule(paper_gains, cli):
     r = cli("certify", "--gains", paper_gains, CONFIGS / "paper_fixed.yaml", CONFIGS / "paper_switching.yaml")
     assert r.exit_code == 0, r.stdout
-    assert r.stdout.splitlines()[0].startswith(f"PASS   {CONFIGS / 'paper_fixed.yaml'}  λ0 = 0.120615, decay obs 2.01")
+    # λ0 of the path of 4 pinned at one end is 2 − 2 cos(π/9); the decay, −max Re eig(A_s − λ L_s C_s) over
+    # the spectrum of H, independently with NumPy's eigenvalues
+    L_s = np.array(yaml.safe_load(paper_gains.read_text())["observer"]["L_s"])
+    H = np.array([[2, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]], dtype=float)
+    decay = min(-np.linalg.eigvals(np.diag([1.0, 1.0], 1) - lam * np.outer(L_s, [1, 0, 0])).real.max()
+                for lam in np.linalg.eigvalsh(H))
+    assert r.stdout.splitlines()[0].startswith(
+        f"PASS   {CONFIGS / 'paper_fixed.yaml'}  λ0 = {2 - 2 * np.cos(np.pi / 9):.6g}, decay obs {decay:.4g}")
     r = cli("certify", "--gains", paper_gains, CONFIGS / "paper_switching.yaml", DATA / "paper_g1_g2.yaml", "--json")
     assert r.exit_code == 1
     doc = json.loads(r.stdout)

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uuvsynth.certificate import arnoldi, periodic
 from uuvsynth.certificate import checks as certificate
+from uuvsynth.certificate import periodic, radius
 from uuvsynth.certificate.checks import HINT_COMPONENTS, dwell_hint
 from uuvsynth.graph.spectra import analyze
 from uuvsynth.io.config import parse_topology
@@ -100,15 +100,15 @@ def test_verified_pair_above_one_on_a_normal_matrix():
     """ρ = 1.1 is found with its residual; ρ just below 1 (and just above, inside the margin) is not."""
     rng = np.random.default_rng(4)
     Q = np.linalg.qr(rng.standard_normal((300, 300)))[0]
-    for top, expect in ((1.1, True), (1 - 1e-3, False), (1 + 0.5 * arnoldi.ARNOLDI_MARGIN, False)):
+    for top, expect in ((1.1, True), (1 - 1e-3, False), (1 + 0.5 * radius.ARNOLDI_MARGIN, False)):
         lam = np.r_[top, rng.uniform(-0.9, 0.9, 299)]
         Phi = Q @ np.diag(lam) @ Q.T
-        found = arnoldi._verified_above_one(lambda x, P=Phi: P @ x, 300, rng.standard_normal(300))
+        found = radius.verified_above_one(lambda x, P=Phi: P @ x, 300, rng.standard_normal(300))
         assert (found is not None) == expect
         if found:
             mu, r = found
             # normal Φ: the r-pseudospectrum is the r-neighbourhood of the spectrum
-            assert abs(mu - top) <= r + 1e-12 and r <= arnoldi.ARNOLDI_TOL * mu
+            assert abs(mu - top) <= r + 1e-12 and r <= radius.ARNOLDI_TOL * mu
 
 
 def arpack_never_converges(monkeypatch):
@@ -146,20 +146,22 @@ def test_early_stop_decides_only_above_one(monkeypatch):
     dense = {tau: periodic.monodromy(analyze(ladder(10, tau)), L_s, K_s) for tau in (1.0, near)}
     arpack_never_converges(monkeypatch)
     above = periodic.monodromy(analyze(ladder(10, 1.0)), L_s, K_s)
-    assert "stopped early" in above.method and above.rho_obs > 1 and dense[1.0].rho_obs > 1
+    assert "stopped early" in above.description and above.rho_obs > 1 and dense[1.0].rho_obs > 1
     # 60 unknowns: the probe's Krylov space is all of it, so its Ritz value is dense ρ to rounding
-    assert above.rho_obs == pytest.approx(dense[1.0].rho_obs, rel=10 * arnoldi.ARNOLDI_TOL)
+    assert above.rho_obs == pytest.approx(dense[1.0].rho_obs, rel=10 * radius.ARNOLDI_TOL)
     below = periodic.monodromy(analyze(ladder(10, near)), L_s, K_s)
-    assert dense[near].rho_obs < 1 and np.isnan(below.rho_obs)
-    assert not below.rho_obs < below.limit  # not certified
+    assert dense[near].rho_obs < 1 and below.rho_obs is None
+    assert not below.obs.stable  # not certified
 
 
 @pytest.mark.slow
 def test_unresolved_arnoldi_is_not_certified(monkeypatch):
-    """ARPACK that cannot converge (forced) and no verified pair above 1: ρ NaN, not certified."""
+    """ARPACK that cannot converge (forced) and no verified pair above 1: ρ not resolved, not certified, and
+    the reason says so in words (never a NaN)."""
     arpack_never_converges(monkeypatch)
     d = design(ladder(10, 0.5))  # dense ρ_obs ≈ 0.91: certifiable, but not without a converged ρ
-    assert np.isnan(d.certificate.monodromy.rho_obs) and not d.certificate.certified
+    assert d.certificate.monodromy.rho_obs is None and not d.certificate.certified
+    assert any("not resolved after" in r and "nan" not in r for r in d.certificate.reasons)
 
 
 @pytest.mark.slow
@@ -173,4 +175,4 @@ def test_modal_monodromy_equals_dense_on_an_uncertifiable_200_follower_schedule(
     assert dense.method == "dense" and modal.method.startswith("modal Arnoldi")
     assert dense.rho_obs > 1
     for x, y in ((dense.rho_obs, modal.rho_obs), (dense.rho_ctl, modal.rho_ctl)):
-        assert abs(x - y) <= 10 * arnoldi.ARNOLDI_TOL * x  # ARPACK's requested accuracy, with room
+        assert abs(x - y) <= 10 * radius.ARNOLDI_TOL * x  # ARPACK's requested accuracy, with room

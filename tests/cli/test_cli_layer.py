@@ -111,4 +111,3 @@ def test_checks_are_matched_by_kind(switching):
         assert c.kind.decay == c.name.startswith(("observer decay", "controller decay"))
         assert (c.kind is CheckKind.MONODROMY) == c.name.startswith("monodromy")
         assert c.computed
-    assert CheckKind("monodromy") is CheckKind.MONODROMY and CheckKind.MONODROMY == "monodromy"

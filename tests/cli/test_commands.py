@@ -16,6 +16,23 @@ SWITCHING = str(CONFIGS / "paper_switching.yaml")
 FIXED = str(CONFIGS / "paper_fixed.yaml")
 COUNTER = str(EXAMPLES / "a74_counterexample.yaml")
 
+def dense_rho_obs(path: str, L_s) -> float:
+    """ρ(Φ_obs) of a cyclic schedule, independently (SPEC A7.4): the product of SciPy's expm of each mode's
+    full observer error matrix I ⊗ A_s − H_σ ⊗ L_s C_s over its dwell."""
+    import scipy.linalg as sla
+
+    from uuvsynth.graph.topology import mode_graph
+    from uuvsynth.io.config import load_topology
+
+    top = load_topology(path)
+    A, LC = np.diag([1.0, 1.0], 1), np.outer(L_s, [1.0, 0.0, 0.0])
+    Phi = np.eye(3 * top.n_followers)
+    for k, tau in zip(top.schedule.sequence, top.schedule.dwell):
+        H = mode_graph(top.modes[k], top.n_followers).dense_H()
+        Phi = sla.expm((np.kron(np.eye(top.n_followers), A) - np.kron(H, LC)) * tau) @ Phi
+    return float(np.max(np.abs(np.linalg.eigvals(Phi))))
+
+
 GAINS_KEYS = {"schema", "topology", "lambda0", "lambda0_mode", "modes", "design", "observer", "controller",
               "baseline", "certificate", "solver", "versions"}
 
@@ -26,8 +43,8 @@ def test_design_writes_the_gains_file(tmp_path, cli):
     out = tmp_path / "g.yaml"
     r = cli("design", SWITCHING, "-o", out)
     assert r.exit_code == 0, r.output + r.stderr
-    assert "CERTIFIED" in r.stdout and "ρ_obs = 0.2233" in r.stdout
     doc = yaml.safe_load(out.read_text())
+    assert "CERTIFIED" in r.stdout and f"ρ_obs = {dense_rho_obs(SWITCHING, doc['observer']['L_s']):.4f}" in r.stdout
     assert GAINS_KEYS <= set(doc)
     assert doc["schema"] == "uuvsynth/gains/1"
     assert set(doc["topology"]) >= {"name", "sha256"} and doc["topology"]["name"] == "paper-switching"
@@ -93,7 +110,7 @@ def test_overrides_reach_the_design(tmp_path, cli):
     r = cli("design", SWITCHING, "-o", out, "--paper-strict", "--solver", "clarabel")
     assert r.exit_code == 0, r.stderr
     doc = yaml.safe_load(out.read_text())
-    np.testing.assert_allclose(doc["observer"]["L_s"], [7.2232, 5.7930, 2.0360], rtol=5e-5)
+    np.testing.assert_allclose(doc["observer"]["L_s"], [7.2232, 5.7930, 2.0360], rtol=5e-5)  # SPEC A6, paper-strict
     assert doc["design"]["paper_strict"] is True and doc["design"]["alpha_o"] == 0.0
     r = cli("design", SWITCHING, "-o", out, "--gamma", "-2")
     assert r.exit_code == 2 and r.stderr.strip() == "uuvsynth: error: command line: --gamma: must be > 0, got -2.0"
@@ -156,7 +173,7 @@ def test_certify_json(cli):
 def test_analyze_prints_spectrum_then_fails_for_example1(cli):
     r = cli("analyze", CONFIGS / "example1.yaml")
     assert r.exit_code == 2
-    assert "spec(H) = [0, 0.381966, 2, 2.61803]" in r.stdout
+    assert "spec(H) = [0, 0.381966, 2, 2.61803]" in r.stdout  # SPEC A1 Example 1: 0, (3 ∓ √5)/2, 2
     assert "followers 3, 4 are not reachable" in r.stderr
 
 

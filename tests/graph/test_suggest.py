@@ -10,7 +10,8 @@ import pytest
 
 from uuvsynth.graph.suggest import suggest
 from uuvsynth.graph.topology import mode_graph
-from uuvsynth.io.config import parse_topology
+from uuvsynth.io.config import load_topology, parse_topology
+from uuvsynth.report.certification import follow_up_text
 from uuvsynth.study.design import design
 
 from helpers import CONFIGS, line, ring, smallest_positive
@@ -75,7 +76,7 @@ def test_analyze_suggest_cli(cli):
     doc = json.loads(r.stdout)
     assert doc["suggestions"] and all(s["lambda_min_after"] > s["lambda_min_before"] for s in doc["suggestions"])
     r = cli("analyze", CONFIGS / "ring8.yaml", "--suggest", "1")
-    assert "λ0 with every suggestion: 0.0725298 →" in r.stdout
+    assert f"λ0 with every suggestion: {smallest_positive(load_topology(CONFIGS / 'ring8.yaml')):.6g} →" in r.stdout
 
 
 def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkeypatch):
@@ -95,7 +96,10 @@ def test_failed_design_names_the_binding_eigenvalue_and_points_to_suggest(monkey
     msg = str(exc.value)
     assert msg.startswith("longline.yaml: observer LMI (57): infeasible; ")
     assert "the binding eigenvalue is λ0 = " in msg and "of mode fixed, component {1, 2, 3" in msg
-    assert "`uuvsynth analyze longline.yaml --suggest 3`" in msg
+    # the library carries the follow-up as data; the command line phrases it as its command
+    assert "--" not in msg and exc.value.follow_up.follow_up == "suggest"
+    assert exc.value.follow_up.args == ("longline.yaml",)
+    assert "`uuvsynth analyze longline.yaml --suggest 3`" in follow_up_text(exc.value.follow_up)
 
 
 @pytest.mark.slow

@@ -98,9 +98,13 @@ def test_sha256_is_of_the_file_bytes(tmp_path):
     assert load_topology(p).sha256 != hashlib.sha256(src).hexdigest()
 
 
-def test_override_names_the_option():
-    with pytest.raises(ConfigError, match=r"command line: --gamma: must be > 0"):
+def test_override_names_the_setting_and_the_cli_names_its_flag(cli, tmp_path):
+    """The library's error names the YAML path of the setting; the command line, which knows which
+    option the user typed, names its flag instead."""
+    with pytest.raises(ConfigError, match=r"command line: design.gamma: must be > 0"):
         override_design(DesignSettings(), gamma=-1.0)
+    r = cli("design", CONFIGS / "paper_fixed.yaml", "--gamma", "-1", "-o", tmp_path / "g.yaml")
+    assert r.exit_code == 2 and r.stderr.strip() == "uuvsynth: error: command line: --gamma: must be > 0, got -1.0"
     s = override_design(DesignSettings(), observer_decay=1.0, paper_strict=None)
     assert s.observer_decay == 1.0 and s.paper_strict is False
     assert DesignSettings(paper_strict=True).alpha_o == 0.0

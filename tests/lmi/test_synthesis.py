@@ -15,7 +15,9 @@ from uuvsynth.lmi import synthesis
 from uuvsynth.lmi.channel import A_0s, A_s, B_0s, C_s, lift
 from uuvsynth.lmi.synthesis import LmiResult, synthesize
 
-LAMBDA_BAR = 0.12061475842818316  # paper switching set, λ_min of G1 (a path of 4 pinned at one end)
+# The paper switching set's λ̄: λ_min of G1, a path of 4 pinned at one end, whose H has the eigenvalues
+# 2 − 2 cos((2k − 1) π / 9), k = 1…4 (the path's Laplacian with a Dirichlet end): the least is k = 1.
+LAMBDA_BAR = 2 - 2 * np.cos(np.pi / 9)
 EPS = np.finfo(float).eps
 
 
@@ -121,7 +123,7 @@ def test_lmi_equals_are(lam, alpha, gamma):
 
 @pytest.mark.parametrize(
     "strict,L_ref,K_ref",
-    [
+    [  # SPEC A6, "Reference values": the published table the design must reproduce
         (True, [7.2232, 5.7930, 2.0360], [-2.0360, -4.5854]),
         (False, [50.027, 201.31, 270.12], [-6.4304, -9.9311]),
     ],

@@ -76,7 +76,7 @@ def test_fallback_to_rk4_while_the_input_limit_binds(realistic, monkeypatch):
     ones, so it is as close to RK4 at a 8× smaller step as today's path (25 % slack for a binding
     inside an exact step, seen at neither end), while the clip's own effect is far larger."""
     from uuvsynth.io.scenario import StartSettings
-    from uuvsynth.sim import simulation
+    from uuvsynth.sim import integrate
 
     kw = {"start": StartSettings(spread=3.0, yaw=0.05), "duration": 6.0}
     limit = ActuatorSettings(accel_limit=(4.0,) * 5)
@@ -84,7 +84,7 @@ def test_fallback_to_rk4_while_the_input_limit_binds(realistic, monkeypatch):
     assert clipped[0].integration.plan.method == "exact" and clipped[0].series.saturated.any()
     fine = _sim(realistic, actuators=limit, integrator="rk4", dt=2.5e-4, **kw)
     free = _sim(realistic, **kw)
-    monkeypatch.setattr(simulation, "_prefer_exact", lambda *a: False)
+    monkeypatch.setattr(integrate, "exact_preferred", lambda *a: None)  # RK4 on every row (auto's step)
     today = _sim(realistic, actuators=limit, **kw)
     assert today[0].integration.plan.method == "auto"
     for c, f, u, t in zip(clipped, fine, free, today):

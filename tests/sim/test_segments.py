@@ -104,9 +104,9 @@ def test_cut_spans_equal_whole_ones(realistic, monkeypatch):
 def test_an_ideal_network_batches_its_graph_products(realistic, monkeypatch):
     """No network events: spans run from switch to switch, and the batch applies H to every instant."""
     from uuvsynth.io.scenario import CommsSettings, SensingSettings
-    from uuvsynth.sim import simulation
+    from uuvsynth.sim import integrate
 
-    monkeypatch.setattr(simulation, "LARGE_FLEET", 1)  # a small ideal fleet, propagated exactly
+    monkeypatch.setattr(integrate, "LARGE_FLEET", 1)  # a small ideal fleet, propagated exactly
     batched, stepwise = _both(realistic, monkeypatch, sensing=SensingSettings(), comms=CommsSettings(),
                               actuators=ActuatorSettings())
     assert batched[0].integration.plan.method == "exact"
@@ -132,13 +132,13 @@ def test_records_evaluated_together_equal_each_span_alone(realistic, monkeypatch
     each instant under its own mode, step terms and held inputs); elementwise, so the same numbers
     bit for bit as evaluating each span under its own segment."""
     from uuvsynth.io.scenario import CommsSettings, SensingSettings
-    from uuvsynth.sim import records, simulation
+    from uuvsynth.sim import integrate, records
     from uuvsynth.sim.closedloop import Segment
 
     top, graphs, gains, base = realistic
     kw = {"actuators": ActuatorSettings()}
     if network == "ideal":
-        monkeypatch.setattr(simulation, "LARGE_FLEET", 1)
+        monkeypatch.setattr(integrate, "LARGE_FLEET", 1)
         kw.update(sensing=SensingSettings(), comms=CommsSettings())
     seen, add = [], records.Recorder.add
 

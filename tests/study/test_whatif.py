@@ -16,11 +16,11 @@ from uuvsynth.io.config import DesignSettings, load_topology, parse_topology
 from uuvsynth.lmi.synthesis import synthesize
 from uuvsynth.report.whatif import whatif_summary
 from uuvsynth.study.design import design
+from uuvsynth.study.failures import recertified_failures
 from uuvsynth.study.whatif import (
-    EXACT_LIMIT,
+    EVERY_FAILURE_LIMIT,
     SAME_LAMBDA0,
     _Cuts,
-    _exact,
     failures_of,
     what_if,
     what_if_redesign,
@@ -85,10 +85,10 @@ def random_geometric(n: int, radius: float, seed: int, pin_every: int = 10):
 @pytest.mark.slow
 def test_the_fast_route_of_a_large_fleet_equals_exact_recertification():
     top = random_geometric(90, 0.32, seed=4)
-    assert top.n_followers > EXACT_LIMIT and top.schedule is None
+    assert top.n_followers > EVERY_FAILURE_LIMIT and top.schedule is None
     dep = gains_for(0.8 * design(top, DesignSettings()).analysis.lambda0, 0.5, 0.1)
     w = what_if(top, dep)
-    exact = {r.label: r for r in _exact(top, dep, [r.failures for r in w.singles])}
+    exact = {r.label: r for r in recertified_failures(top, dep, [r.failures for r in w.singles])}
     for r in w.singles:
         e = exact[r.label]
         assert r.certified == e.certified and r.unreachable == e.unreachable

@@ -7,11 +7,14 @@ Checks, each kept with its value and limit:
 2–4. the certificate from the numbers (:mod:`uuvsynth.certificate.recertify`), which needs the gains only:
    per-eigenvalue decay rates of every mode (A7.2), Assumption 2 or 3 (A7.3), and for switching
    schedules the exact monodromy test or the all-orders bound (A7.4–A7.5, :mod:`uuvsynth.certificate.periodic`).
+
+The verdict is the one :class:`~uuvsynth.certificate.verdict.Certificate` of deployed gains too, with
+the LMI checks first and, when not certified, hints: what binds and what to try.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 
@@ -20,41 +23,12 @@ from ..graph.spectra import Analysis
 from ..graph.topology import brief
 from ..lmi.channel import lift
 from ..lmi.synthesis import LmiResult, Synthesis, lmi_matrix
-from .netcert import NetworkCertificate
-from .periodic import DwellMap, Monodromy, dwell_map, reuse_factors
-from .recertify import Check, CheckKind, Deployed, certify_analysis, failed
+from .modal import reuse_factors
+from .periodic import DwellMap, dwell_map
+from .recertify import Deployed, certify_analysis
+from .verdict import Certificate, Check, CheckKind, Hint
 
 LIFT_TOL = 1e-6  # relative deviation allowed between the full-formulation gains and L_s ⊗ I_5
-
-
-@dataclass(frozen=True)
-class Certificate:
-    """Verdict on a design with every check and why it failed.
-
-    Attributes
-    ----------
-    certified : bool
-    reasons : tuple of str
-        One line per failed check.
-    checks : tuple of Check
-    monodromy : Monodromy or None
-        For cyclic schedules.
-    notes : tuple of str
-        What the user should know though nothing failed (inaccurate solve accepted, zero eigenvalues).
-    hints : tuple of str
-        When not certified: what binds and what to try.
-    network : NetworkCertificate or None
-        For the network the file's ``verify:`` declares (None when it declares none); its verdict
-        is part of ``certified``.
-    """
-
-    certified: bool
-    reasons: tuple[str, ...]
-    checks: tuple[Check, ...]
-    monodromy: Monodromy | None
-    notes: tuple[str, ...]
-    hints: tuple[str, ...] = ()
-    network: NetworkCertificate | None = None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -126,27 +100,24 @@ def certify(analysis: Analysis, syn: Synthesis) -> Certificate:
     s = syn.settings
     with reuse_factors():  # the hint's dwell-time search reuses the certificate's eigendecompositions
         numbers = certify_analysis(analysis, Deployed(syn.gains, s.alpha_o, s.alpha_c, "design"))
-        checks += numbers.checks
-        notes += numbers.notes
-        reasons = failed(checks)
-        hints = () if not reasons else _hints(analysis, syn, checks)
-    return Certificate(not reasons, reasons, tuple(checks), numbers.monodromy, tuple(notes), hints)
+        cert = numbers.with_checks(checks, notes)
+        return replace(cert, hints=() if cert.certified else _hints(analysis, syn, list(cert.checks)))
 
 
-SUGGEST = "`uuvsynth analyze {file} --suggest 3` proposes links or pins that raise it"
 DWELL_GRID = 200  # common dwell times a schedule's dwell-time map scans (coarse to fine) ...
 DWELL_RANGE = (0.02, 4.0)  # ... from 0.02 s to 4 s or four times the longest dwell, whichever is longer (s) ...
 HINT_BUDGET = 10.0  # ... within this many seconds (s); a search cut short says so
 HINT_COMPONENTS = 4  # unreached components named per mode in a hint; more are summarised
 
 
-def binding(analysis: Analysis) -> str:
-    """Where λ0 comes from: its mode, component and value — what limits every gain."""
+def binding(analysis: Analysis) -> Hint:
+    """Where λ0 comes from: its mode, component and value — what limits every gain; the links or pins
+    that raise it are the follow-up."""
     mode = next(m for m in analysis.modes if m.name == analysis.lambda0_mode)
     comp = min((c for c in mode.components if c.lambda_min is not None), key=lambda c: c.lambda_min)
     shown = brief(comp.names)
-    return (f"the binding eigenvalue is λ0 = {analysis.lambda0:.6g} of mode {mode.name}, component {{{shown}}}; "
-            + SUGGEST.format(file=analysis.topology.source))
+    return Hint(f"the binding eigenvalue is λ0 = {analysis.lambda0:.6g} of mode {mode.name}, component {{{shown}}}",
+                "suggest", (analysis.topology.source,))
 
 
 def _unreached(mode) -> str | None:
@@ -184,11 +155,10 @@ def dwell_hint(analysis: Analysis, syn: Synthesis, budget: float = HINT_BUDGET) 
     cut = "" if m.complete else (f"; search cut short by its {budget:g} s budget after {m.dwell.size} of "
                                  f"{m.requested} dwell times ({', '.join(f'{t:.3g}' for t in m.dwell[:8])}"
                                  f"{' …' if m.dwell.size > 8 else ''} s)")
-    return (f"stable common dwell times per mode: {stable}{cut} "
-            f"(`uuvsynth analyze {analysis.topology.source} --dwell-map`)")
+    return f"stable common dwell times per mode: {stable}{cut}"
 
 
-def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str, ...]:
+def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[Hint, ...]:
     out = []
     bad = [c for c in checks if not c.passed]
     if any(c.kind.decay for c in bad):
@@ -196,8 +166,11 @@ def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[str
     monodromy = [c for c in bad if c.kind is CheckKind.MONODROMY]
     if monodromy:
         unreached = [u for u in map(_unreached, analysis.modes) if u]
-        where = "" if any(not c.computed for c in monodromy) else "; " + dwell_hint(analysis, syn)
-        out.append("the leader does not reach every component in every mode — "
-                   + ("; ".join(unreached) or "no mode leaves one out")
-                   + " — so estimation errors there run open loop between the modes that reach them" + where)
+        text = ("the leader does not reach every component in every mode — "
+                + ("; ".join(unreached) or "no mode leaves one out")
+                + " — so estimation errors there run open loop between the modes that reach them")
+        if any(not c.computed for c in monodromy):
+            out.append(Hint(text))
+        else:
+            out.append(Hint(f"{text}; {dwell_hint(analysis, syn)}", "dwell-map", (analysis.topology.source,)))
     return tuple(out)

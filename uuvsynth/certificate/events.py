@@ -1,8 +1,9 @@
-"""certificate — the network's event model on verify's time grid: one implementation for all stages.
+"""certificate — the network's event model on verify's time grid, and its one interpreter.
 
-What happens at grid index ``k`` (time ``k · dt``) is decided here, once, and consumed both by the
-simulator (:class:`uuvsynth.sim.impairments.Network`) and by the network certificate
-(:mod:`uuvsynth.certificate.netcert`), so the two cannot disagree:
+What happens at grid index ``k`` (time ``k · dt``) is decided here, once, and carried out here,
+once, for every stage that needs it: the simulator (:class:`uuvsynth.sim.impairments.Network`), the
+network certificate's lifted period map and its second-moment map under loss
+(:mod:`uuvsynth.certificate.network`):
 
 * the active mode of the schedule (:func:`mode_signal`);
 * the sampling instants of each held signal, ``round(k / (rate · dt))`` (every step when the rate
@@ -10,17 +11,24 @@ simulator (:class:`uuvsynth.sim.impairments.Network`) and by the network certifi
   ``round(lag / dt)`` (:class:`Timing`);
 * the order of the actions at one index (:meth:`Events.at`): sensing sample, sensing delivery,
   broadcast, packet delivery — a sample taken and delivered at the same index (no lag) is used at
-  once; before the first delivery every vehicle holds the first sample (the start-up hold);
+  once;
+* what the actions do (:class:`Interpreter`): a sample goes in flight, first in, first out; its
+  delivery is what the receivers hold until the next one; before the first delivery every vehicle
+  holds the first sample (the start-up hold); a timestamped packet's position is predicted over its
+  age (:func:`predicted`). Each consumer supplies the :class:`Medium` it acts on — arrays of the
+  fleet's states, or columns of a lifted matrix — and a new impairment is one edit here;
 * which physical links exist and how the active mode combines their samples (:class:`Links`):
   ``y_i = Σ_j a_ij m_ij + b_i m_i0`` with the weights of the mode active when the value is *used*.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cached_property
 from math import lcm
+from typing import Protocol
 
 import numpy as np
 
@@ -29,9 +37,12 @@ from ..graph.topology import Graph
 
 GRID_TOL = 1e-6  # relative: how close τ/dt must be to an integer for an instant to lie on the grid
 
-# The actions of one grid index, in the order they are taken.
+# The actions of one grid index, in the order they are taken, and the held signal each acts on.
 SENSE, SENSED, SEND, RECEIVED = "sense", "sensed", "send", "received"
 ORDER = (SENSE, SENSED, SEND, RECEIVED)
+SENSING, COMMS = "sensing", "comms"
+SIGNAL = {SENSE: SENSING, SENSED: SENSING, SEND: COMMS, RECEIVED: COMMS}
+SAMPLES = (SENSE, SEND)  # the actions that take a sample; the others deliver one
 
 
 def grid_steps(tau: float, dt: float, what: str) -> int:
@@ -95,14 +106,6 @@ class Timing:
     @property
     def deliver(self) -> np.ndarray:
         return self.sample + self.lag
-
-    @property
-    def capacity(self) -> int:
-        """Most samples in flight at once."""
-        if self.lag == 0:
-            return 1
-        in_flight = np.searchsorted(self.sample, self.sample + self.lag, side="right") - np.arange(self.sample.size)
-        return int(in_flight.max())
 
 
 def sample_period(rate: float | None, dt: float, limit: int) -> int | None:
@@ -169,6 +172,81 @@ class Events:
             if timing is not None:
                 out += [timing.sample, timing.deliver[timing.deliver <= self.n_steps]]
         return np.unique(np.concatenate(out))
+
+
+def predicted(p, v, age):
+    """A timestamped packet's position predicted over its ``age`` (s): ``p + v · age``, the velocity as sent."""
+    return p + v * age
+
+
+class Medium(Protocol):
+    """What an :class:`Interpreter` acts on: the fleet's arrays in the simulator, columns of a lifted
+    matrix in the certificate.
+
+    Attributes
+    ----------
+    queues : dict of str to deque
+        The samples in flight per signal (``SENSING``, ``COMMS``), oldest first: the interpreter
+        appends and takes; a medium may fill them (a lifted state's samples in flight) or reset them.
+    """
+
+    queues: dict
+
+    def sample(self, signal: str, k: int):
+        """The sample of ``signal`` taken at grid index ``k`` (a measurement, or a broadcast packet)."""
+
+    def deliver(self, signal: str, value, age: float, k: int) -> None:
+        """``value``, sampled ``age`` seconds ago, reaches the receivers at ``k``: what they hold from now on
+        (a lossy medium keeps the last one received where a packet is lost)."""
+
+    def hold(self, signal: str, value) -> None:
+        """The receivers hold ``value`` as it is: the start-up hold of a signal's first sample."""
+
+
+class Interpreter:
+    """The event model carried out on a :class:`Medium`, action by action (module docstring).
+
+    Parameters
+    ----------
+    events : Events
+    medium : Medium
+    dt : float
+        Grid step (s): ages of deliveries.
+    running : bool
+        The signals were sampled before the first index this interpreter sees (a lifted window that
+        starts after every lag): no start-up hold.
+    """
+
+    def __init__(self, events: Events, medium, dt: float, running: bool = False):
+        self.medium, self.dt = medium, dt
+        self.lag = {SENSING: None if events.sensing is None else events.sensing.lag,
+                    COMMS: None if events.comms is None else events.comms.lag}
+        self.events = events
+        self.started = {SENSING: running, COMMS: running}
+        for signal in (SENSING, COMMS):
+            medium.queues.setdefault(signal, deque())
+
+    def at(self, k: int) -> bool:
+        """Carry out the actions at grid index ``k``; True if what the receivers hold changed."""
+        return self.act(self.events.at(k), k)
+
+    def act(self, actions: tuple[str, ...], k: int) -> bool:
+        """Carry out ``actions`` (those of index ``k``, in order); True if a held value changed."""
+        changed, medium = False, self.medium
+        for action in actions:
+            signal = SIGNAL[action]
+            queue = medium.queues[signal]
+            if action in SAMPLES:
+                value = medium.sample(signal, k)
+                queue.append(value)
+                if not self.started[signal]:  # the start-up hold: the first sample, at once
+                    self.started[signal] = True
+                    medium.hold(signal, value)
+                    changed = True
+            else:
+                medium.deliver(signal, queue.popleft(), self.lag[signal] * self.dt, k)
+                changed = True
+        return changed
 
 
 def hyper_period(topology, sensing, comms, dt: float, limit: int) -> tuple[int, dict[str, int | None]]:

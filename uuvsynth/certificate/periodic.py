@@ -10,9 +10,10 @@ the joint spectral radius). The dwell-time map is ρ over a grid of common dwell
 Scale. Nodes in different components of the union over the sequence never interact, so Φ is block
 diagonal over those union components and ρ is the largest over them. A union component of up to
 ``DENSE_MONODROMY`` followers gets dense ``expm`` (batched over components of equal size). A larger
-one is never formed: each mode's eigendecomposition on it gives exact modal transitions, and ρ(Φ)
-is found by Arnoldi acting on vectors (:mod:`uuvsynth.certificate.arnoldi`, which states what an
-early stop proves); a ρ it cannot resolve is NaN, not certified. The dwell map reuses the
+one is never formed: each mode's eigendecomposition on it gives exact modal transitions
+(:mod:`uuvsynth.certificate.modal`), and ρ(Φ) is found by the one ARPACK helper acting on vectors
+(:mod:`uuvsynth.certificate.radius`, which states its policy and what an early stop proves); a ρ it
+cannot resolve is not certified, and says what is known. The dwell map reuses the
 eigendecompositions over its whole grid and may be given a time budget.
 
 NumPy only up to ``DENSE_MONODROMY`` followers (:func:`uuvsynth.lmi.channel.expm`), so deployed gains of
@@ -31,8 +32,8 @@ from ..errors import TopologyError
 from ..graph.topology import Graph, blocks, union_graph
 from ..io.config import Schedule
 from ..lmi.channel import controller_parts, error_operator, expm, observer_parts
-from .arnoldi import ARNOLDI_FIRST, ARNOLDI_MARGIN, _arnoldi_radius, _Modal, _modal_parts
-from .arnoldi import reuse_factors as reuse_factors  # certificate.checks imports it from here
+from .modal import ModalStep, modal_parts
+from .radius import Method, Radius, arnoldi_radius, dense_radius, stability_limit
 
 JSR_PRODUCTS = 4096  # most products the all-orders bound of a random schedule may enumerate
 DENSE_MONODROMY = 200  # followers per union component: dense 3n × 3n transitions up to this many
@@ -45,33 +46,59 @@ class Monodromy:
 
     Attributes
     ----------
-    rho_obs, rho_ctl : float
-        Spectral radii of Φ_obs (3N × 3N) and Φ_ctl (2N × 2N).
+    obs, ctl : Radius
+        Spectral radii of Φ_obs (3N × 3N) and Φ_ctl (2N × 2N), and how they were obtained.
     period : float
         Σ τ_k (s).
-    method : str
-        ``"dense"`` (every union component small) or ``"modal Arnoldi"``.
-    rate_obs, rate_ctl : float
-        ``ln ρ / period`` (1/s): negative when the error decays.
     """
 
-    rho_obs: float
-    rho_ctl: float
+    obs: Radius
+    ctl: Radius
     period: float
-    method: str = "dense"
+
+    @property
+    def rho_obs(self) -> float | None:
+        """ρ(Φ_obs); None when not resolved."""
+        return self.obs.rho
+
+    @property
+    def rho_ctl(self) -> float | None:
+        return self.ctl.rho
+
+    @property
+    def method(self) -> Method:
+        """``DENSE`` when every union component is small, else ``MODAL_ARNOLDI`` (for both radii)."""
+        return self.obs.method
 
     @property
     def limit(self) -> float:
-        """What ρ must stay below: 1, less a margin for Arnoldi's inexact ρ."""
-        return 1.0 if self.method == "dense" else 1.0 - ARNOLDI_MARGIN
+        """What ρ must stay below (:func:`uuvsynth.certificate.radius.stability_limit`)."""
+        return stability_limit(self.method)
 
     @property
-    def rate_obs(self) -> float:
-        return float(np.log(self.rho_obs) / self.period)
+    def rate_obs(self) -> float | None:
+        """``ln ρ_obs / period`` (1/s): negative when the error decays; None when not resolved."""
+        return _rate(self.obs.rho, self.period)
 
     @property
-    def rate_ctl(self) -> float:
-        return float(np.log(self.rho_ctl) / self.period)
+    def rate_ctl(self) -> float | None:
+        return _rate(self.ctl.rho, self.period)
+
+    @property
+    def description(self) -> str:
+        """The method, and what an early stop or an unresolved ρ leaves known."""
+        notes = []
+        for key, r in (("obs", self.obs), ("ctl", self.ctl)):
+            if r.bound is not None:
+                notes.append(f"ρ_{key} ≥ {r.bound:.6g} from a verified eigenpair (residual {r.residual:.1e}, "
+                             f"{r.products:,} products; stopped early, never certifies)")
+            elif r.rho is None and r.why != NOT_COMPUTED:
+                notes.append(f"ρ_{key} {r.unresolved()}")
+        return self.method.value + "".join(f"; {n}" for n in notes)
+
+
+def _rate(rho: float | None, period: float) -> float | None:
+    return None if rho is None else float(np.log(rho) / period)
 
 
 @dataclass(frozen=True)
@@ -101,11 +128,6 @@ class DwellMap:
     complete: bool = True
     requested: int = 0
     seconds: float = 0.0
-
-
-def _radius(M: np.ndarray) -> np.ndarray:
-    """Spectral radius over the last two axes."""
-    return np.max(np.abs(np.linalg.eigvals(M)), axis=-1)
 
 
 def _transitions(graphs: tuple[Graph, ...], sequence, L_s, K_s, dwell: np.ndarray, nodes: np.ndarray | None = None):
@@ -138,16 +160,27 @@ def _union_components(graphs: tuple[Graph, ...], sequence) -> list[np.ndarray]:
     return [c.nodes for c in union.components]
 
 
-def _worst(a: float, b: float) -> float:
-    """The larger radius; NaN (not resolved) wins over any number."""
-    return float("nan") if np.isnan(a) or np.isnan(b) else max(a, b)
+NOT_COMPUTED = "not computed: ρ_obs already fails"  # a search's ρ_ctl once ρ_obs is not below the limit
+
+
+def worst(radii) -> Radius:
+    """The larger of several radii of one error system (union components); an unresolved one wins."""
+    radii = list(radii)
+    method = Method.MODAL_ARNOLDI if any(r.method is Method.MODAL_ARNOLDI for r in radii) else Method.DENSE
+    products = sum(r.products for r in radii)
+    size = sum(r.size for r in radii)
+    open_ = [r for r in radii if r.rho is None]
+    if open_:
+        return Radius(None, method, size, products, why=open_[0].why)
+    top = max(radii, key=lambda r: r.rho)
+    return Radius(top.rho, method, size, products, top.bound, top.residual)
 
 
 class _Periods:
     """A cyclic schedule's union components, factored once for evaluation at any dwells.
 
     Union components of up to ``dense_limit`` followers are batched by size for dense ``expm``;
-    each larger one keeps every mode's eigendecomposition on it (:func:`_modal_parts`), so a new
+    each larger one keeps every mode's eigendecomposition on it (:func:`modal_parts`), so a new
     dwell costs only 3 × 3 exponentials and Arnoldi's products (the dwell map evaluates many).
     """
 
@@ -157,37 +190,41 @@ class _Periods:
         for c in _union_components(graphs, sequence):
             by_size.setdefault(c.size, []).append(c)
         self.dense = [np.stack(g) for size, g in by_size.items() if size <= dense_limit]
-        self.modal = [(nodes, {m: _modal_parts(graphs[m], nodes) for m in set(sequence)})
+        self.modal = [(nodes, {m: modal_parts(graphs[m], nodes) for m in set(sequence)})
                       for size, g in by_size.items() if size > dense_limit for nodes in g]
 
-    def radii(self, L_s: np.ndarray, K_s: np.ndarray, dwell, search: bool = False) -> tuple[float, float, str]:
-        """ρ(Φ_obs), ρ(Φ_ctl) for one dwell per sequence entry, and the method's description.
+    def radii(self, L_s: np.ndarray, K_s: np.ndarray, dwell, search: bool = False) -> tuple[Radius, Radius]:
+        """ρ(Φ_obs), ρ(Φ_ctl) for one dwell per sequence entry.
 
-        ``search``: only whether both are below 1 matters, so ρ_ctl of a large component is left
-        NaN once ρ_obs is not (it costs as much again), and Arnoldi gets ``ARNOLDI_FIRST`` restarts.
+        ``search``: only whether both are below the limit matters, so ρ_ctl of a large component is
+        not computed once ρ_obs is not (it costs as much again), and ARPACK stops after its first
+        attempt (:func:`uuvsynth.certificate.radius.arnoldi_radius`, ``thorough=False``).
         """
         dwell = np.asarray(dwell, dtype=float)
-        rho = {"obs": 0.0, "ctl": 0.0}
+        limit = stability_limit(Method.MODAL_ARNOLDI)
+        found: dict[str, list[Radius]] = {"obs": [], "ctl": []}
         for group in self.dense:
             obs, ctl = _transitions(self.graphs, self.sequence, L_s, K_s, dwell[None, :], group)
-            rho["obs"] = _worst(rho["obs"], float(_radius(_period_product(obs)).max()))
-            rho["ctl"] = _worst(rho["ctl"], float(_radius(_period_product(ctl)).max()))
-        notes = []
+            for key, factors in (("obs", obs), ("ctl", ctl)):
+                found[key].append(Radius(float(dense_radius(_period_product(factors)).max()), Method.DENSE,
+                                         group.shape[0] * factors[0].shape[-1]))
         for nodes, parts in self.modal:
             for key, (A, G) in (("obs", observer_parts(L_s)), ("ctl", controller_parts(K_s))):
-                if search and not rho["obs"] < 1.0 - ARNOLDI_MARGIN:
-                    rho[key] = float("nan")
+                so_far = worst(found["obs"]) if found["obs"] else None
+                if search and so_far is not None and not (so_far.rho is not None and so_far.rho < limit):
+                    found[key].append(Radius(None, Method.MODAL_ARNOLDI, why=NOT_COMPUTED))
                     continue
-                steps = [_Modal(parts[m], A, G, tau) for m, tau in zip(self.sequence, dwell)]
-                r = _arnoldi_radius(steps, A.shape[0] * nodes.size, ARNOLDI_FIRST if search else None)
-                rho[key] = _worst(rho[key], r.rho)
-                if r.early:
-                    notes.append(f"ρ_{key} ≥ {r.rho:.6g} from a verified eigenpair (residual {r.residual:.1e}, "
-                                 f"{r.products:,} products; stopped early, never certifies)")
-                elif np.isnan(r.rho):
-                    notes.append(f"ρ_{key} not resolved in {r.products:,} products")
-        method = "modal Arnoldi" if self.modal else "dense"
-        return rho["obs"], rho["ctl"], method + "".join(f"; {n}" for n in notes)
+                steps = [ModalStep(parts[m], A, G, tau) for m, tau in zip(self.sequence, dwell)]
+                found[key].append(arnoldi_radius(lambda x, steps=steps: _apply(steps, x), A.shape[0] * nodes.size,
+                                                 thorough=not search, method=Method.MODAL_ARNOLDI))
+        return worst(found["obs"]), worst(found["ctl"])
+
+
+def _apply(steps: list[ModalStep], x: np.ndarray) -> np.ndarray:
+    """The period's product of modal steps on a vector (the first step acts first)."""
+    for step in steps:
+        x = step(x)
+    return x
 
 
 def schedule_monodromy(graphs: tuple[Graph, ...], schedule: Schedule, L_s: np.ndarray, K_s: np.ndarray) -> Monodromy:
@@ -196,11 +233,11 @@ def schedule_monodromy(graphs: tuple[Graph, ...], schedule: Schedule, L_s: np.nd
     Raises
     ------
     TopologyError
-        A mode component of a large union component exceeds ``MODAL_LIMIT`` followers.
+        A mode component of a large union component exceeds ``COMPONENT_LIMIT`` followers.
     """
     periods = _Periods(graphs, schedule.sequence, DENSE_MONODROMY)
-    rho_obs, rho_ctl, method = periods.radii(L_s, K_s, schedule.dwell)
-    return Monodromy(rho_obs=rho_obs, rho_ctl=rho_ctl, period=schedule.period, method=method)
+    obs, ctl = periods.radii(L_s, K_s, schedule.dwell)
+    return Monodromy(obs, ctl, period=schedule.period)
 
 
 def monodromy(analysis, L_s: np.ndarray, K_s: np.ndarray) -> Monodromy:
@@ -271,22 +308,24 @@ def dwell_map(analysis, L_s: np.ndarray, K_s: np.ndarray, dwell: np.ndarray, bud
         With a budget ρ_ctl of a large component is NaN wherever ρ_obs already fails.
 
     Union components above ``DWELL_DENSE`` followers use the modal transitions and Arnoldi
-    (factored once for the whole grid), where a dwell is stable when ρ < 1 − ``ARNOLDI_MARGIN``.
+    (factored once for the whole grid), where a dwell is stable when ρ is below the limit of
+    ARPACK's radii (:func:`~uuvsynth.certificate.radius.stability_limit`).
     """
     sched = analysis.topology.schedule
     dwell = np.asarray(dwell, dtype=float)
     periods = _Periods(analysis.graphs, sched.sequence, DWELL_DENSE)
-    limit = 1.0 - ARNOLDI_MARGIN if periods.modal else 1.0
+    limit = stability_limit(Method.MODAL_ARNOLDI if periods.modal else Method.DENSE)
     start = time.perf_counter()
     done, rho = [], []
     for k in _coarse_to_fine(dwell.size):
         if budget is not None and done and time.perf_counter() - start > budget:
             break
-        rho.append(periods.radii(L_s, K_s, np.full(len(sched.sequence), dwell[k]), search=budget is not None)[:2])
+        radii = periods.radii(L_s, K_s, np.full(len(sched.sequence), dwell[k]), search=budget is not None)
+        rho.append([np.nan if r.rho is None else r.rho for r in radii])  # NaN: not resolved (or not computed)
         done.append(k)
     order = np.argsort(done)
     grid, (rho_obs, rho_ctl) = dwell[np.array(done)[order]], np.array(rho)[order].T
-    stable = stable_ranges(grid, (rho_obs < limit) & (rho_ctl < limit))  # NaN (not resolved) is not stable
+    stable = stable_ranges(grid, (rho_obs < limit) & (rho_ctl < limit))  # NaN is not stable
     return DwellMap(grid, rho_obs, rho_ctl, stable, complete=len(done) == dwell.size, requested=dwell.size,
                     seconds=time.perf_counter() - start)
 

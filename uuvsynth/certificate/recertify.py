@@ -12,19 +12,17 @@ numbers (SPEC A7.2–A7.5):
    bound is (sufficient only).
 
 A gains file's own ``certified`` flag is never trusted: it is compared with this verdict. The
-design-time certificate (:mod:`uuvsynth.certificate.checks`) adds the LMI residuals to the same checks.
-:func:`certify_gains` batches many small topologies: their structure matrices are stacked, so
-spectra, components and decays are a handful of array operations for all of them at once.
-
-Somewhat over 400 lines, a quarter of them docstrings: the single and the batched routes share their
-helpers here, and splitting them would put the two halves of one verdict in two modules.
+design-time certificate (:mod:`uuvsynth.certificate.checks`) adds the LMI residuals to the same checks;
+both are one :class:`~uuvsynth.certificate.verdict.Certificate`. :func:`certify_gains` batches many
+small topologies: their structure matrices are stacked, so spectra, components and decays are a
+handful of array operations for all of them at once; the single and the batched routes share their
+helpers here.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from enum import Enum
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -43,48 +41,15 @@ from ..graph.kernel import (
 from ..graph.topology import brief, topology_graphs
 from ..io.config import Topology
 from ..lmi.channel import Gains, controller_decay, interval_decay, observer_decay
-from .netcert import NetworkCertificate, network_certificate
-from .periodic import Monodromy, all_orders_bound, schedule_monodromy
+from .network import network_certificate
+from .periodic import all_orders_bound, schedule_monodromy
+from .verdict import Certificate, Check, CheckKind, add_network, failed
 
 if TYPE_CHECKING:
     from ..graph.spectra import Analysis
 
 EIG_TOL = 1e-8  # (1/s) slack on the decay-rate checks: rounding of the roots of well-scaled blocks
-BATCH_ENTRIES = 4_000_000  # matrix entries stacked at once (32 MB): larger batches are cut in chunks
-
-
-class CheckKind(str, Enum):
-    """What a check tests. Code matches the kind, never the check's name (which documents show);
-    str-valued, so a document can carry it as it is."""
-
-    POSITIVE_DEFINITE = "positive definite"  # P ≻ 0, X ≻ 0 (A7.1)
-    LMI_RESIDUAL = "LMI residual"  # the balanced LMI matrix rebuilt in NumPy (A7.1)
-    LIFT = "lift"  # the full formulation's gains equal L_s ⊗ I_5, K_s ⊗ I_5
-    OBSERVER_DECAY = "observer decay"  # per mode (A7.2)
-    CONTROLLER_DECAY = "controller decay"
-    ASSUMPTION = "assumption"  # Assumption 2 or 3 (A7.3)
-    MONODROMY = "monodromy"  # a cyclic schedule's exact test (A7.4)
-    ALL_ORDERS_BOUND = "all-orders bound"  # a random-order schedule's sufficient bound (A7.5)
-
-    @property
-    def decay(self) -> bool:
-        return self in (CheckKind.OBSERVER_DECAY, CheckKind.CONTROLLER_DECAY)
-
-
-@dataclass(frozen=True)
-class Check:
-    """One certificate check: ``value`` compared against ``limit`` (NaN when it could not be computed)."""
-
-    kind: CheckKind
-    name: str
-    value: float
-    limit: float
-    passed: bool
-    detail: str = ""
-
-    @property
-    def computed(self) -> bool:
-        return not math.isnan(self.value)
+STACK_ENTRIES = 4_000_000  # matrix entries stacked at once (32 MB): larger batches are cut in chunks
 
 
 @dataclass(frozen=True)
@@ -109,87 +74,19 @@ class Deployed:
     recorded: bool | None = None
 
 
-@dataclass(frozen=True)
-class GainsCertificate:
-    """Verdict on given gains for one topology, with what was achieved beside what was asked.
-
-    Attributes
-    ----------
-    file : str
-        The topology's source.
-    certified : bool
-    reasons : tuple of str
-        One line per failed check.
-    checks : tuple of Check
-    notes : tuple of str
-        Zero eigenvalues (components the leader does not reach in a mode), sufficient-only tests.
-    monodromy : Monodromy or None
-        For cyclic schedules.
-    lambda0 : float
-        Smallest positive structure eigenvalue over the modes (NaN when there is none).
-    lambda0_mode : str
-    decay_obs, decay_ctl : float or None
-        Achieved decay rates (1/s): the least over every mode's positive eigenvalues.
-    binding : tuple of (str, float) or None
-        Mode and eigenvalue at which the observer decay is least.
-    alpha_o, alpha_c : float
-        Required decay rates.
-    unreachable : tuple of str
-        Followers the leader does not reach (Assumption 2 or 3 fails when there are any).
-    network : NetworkCertificate or None
-        For the network the topology's ``verify:`` declares, when asked (:func:`with_network`).
-    """
-
-    file: str
-    certified: bool
-    reasons: tuple[str, ...]
-    checks: tuple[Check, ...]
-    notes: tuple[str, ...]
-    monodromy: Monodromy | None
-    lambda0: float
-    lambda0_mode: str
-    decay_obs: float | None
-    decay_ctl: float | None
-    binding: tuple[str, float] | None
-    alpha_o: float
-    alpha_c: float
-    unreachable: tuple[str, ...] = ()
-    network: NetworkCertificate | None = None
-
-    @property
-    def exit_code(self) -> int:
-        """0 certified, 1 not certified (SPEC B3)."""
-        return 0 if self.certified else 1
-
-
-def with_network(cert: GainsCertificate, top: Topology, gains: Gains, graphs=None, settings=None) -> GainsCertificate:
+def with_network(cert: Certificate, top: Topology, gains: Gains, graphs=None, settings=None) -> Certificate:
     """The certificate with the network certificate of ``top``'s network (or ``settings``') added:
     its verdict and reason join the others. Unchanged when the network is ideal.
 
     Raises
     ------
     ConfigError
-        The network's hyper-period is too long to certify (:mod:`uuvsynth.certificate.netcert`).
+        The network's hyper-period is too long to certify (:mod:`uuvsynth.certificate.network`).
     """
     s = settings or top.verify
-    if s.sensing.ideal and s.comms.ideal:
+    if s.ideal_network:
         return cert
     return add_network(cert, network_certificate(top, graphs or topology_graphs(top), gains, s))
-
-
-def add_network(cert, net: NetworkCertificate | None):
-    """A certificate (this module's or :class:`uuvsynth.certificate.checks.Certificate`) with the network
-    certificate's verdict and reason joined to its own; unchanged when there is no network."""
-    if net is None:
-        return cert
-    return replace(cert, certified=cert.certified and net.certified, network=net,
-                   reasons=cert.reasons + ((net.reason,) if net.reason else ()))
-
-
-def failed(checks) -> tuple[str, ...]:
-    """One line per failed check: its value against its limit, or why it was not computed."""
-    return tuple(f"{c.name}: {c.detail}" if not c.computed else
-                 f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
 
 
 def decay_passes(max_re: float, alpha: float) -> bool:
@@ -240,7 +137,7 @@ def _unpinned_notes(m: _Mode) -> list[str]:
 
 
 def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachable: tuple[str, ...],
-                 deployed: Deployed, graphs=None) -> GainsCertificate:
+                 deployed: Deployed, graphs=None) -> Certificate:
     """Checks, notes and verdict from the per-mode worst decays and the assumption."""
     g = deployed.gains
     checks: list[Check] = []
@@ -261,10 +158,7 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
         try:
             if sched.order == "cyclic":
                 mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
-                for name, rho, rate in (("obs", mono.rho_obs, mono.rate_obs), ("ctl", mono.rho_ctl, mono.rate_ctl)):
-                    checks.append(Check(CheckKind.MONODROMY, f"monodromy rho_{name}", rho, mono.limit,
-                                        rho < mono.limit,
-                                        f"one period {mono.period:g} s, rate {rate:.4g} 1/s, {mono.method}"))
+                checks += _monodromy_checks(mono)
             else:
                 b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
                 for name, b in (("obs", b_obs), ("ctl", b_ctl)):
@@ -285,13 +179,25 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
         if weakest is None or m.obs[0] > weakest.obs[0]:
             weakest = m
         ctl = m.ctl[0] if ctl is None else max(ctl, m.ctl[0])
-    return GainsCertificate(
+    return Certificate(
         file=top.source, certified=not reasons, reasons=reasons, checks=tuple(checks), notes=tuple(notes),
         monodromy=mono, lambda0=float(lambda0), lambda0_mode=lambda0_mode,
         decay_obs=None if weakest is None else -weakest.obs[0], decay_ctl=None if ctl is None else -ctl,
         binding=None if weakest is None else (weakest.name, weakest.obs[1]),
         alpha_o=deployed.alpha_o, alpha_c=deployed.alpha_c, unreachable=unreachable,
     )
+
+
+def _monodromy_checks(mono) -> list[Check]:
+    """ρ(Φ_obs), ρ(Φ_ctl) against the limit of how they were obtained; an unresolved one says what is known."""
+    out = []
+    for name, r, rate in (("obs", mono.obs, mono.rate_obs), ("ctl", mono.ctl, mono.rate_ctl)):
+        where = f"one period {mono.period:g} s, " + ("" if rate is None else f"rate {rate:.4g} 1/s, ")
+        value = math.nan if r.rho is None else r.rho
+        detail = (where + mono.description if r.rho is not None else
+                  f"ρ_{name} {r.unresolved()}; {where}{mono.method.value}")
+        out.append(Check(CheckKind.MONODROMY, f"monodromy rho_{name}", value, mono.limit, bool(r.stable), detail))
+    return out
 
 
 def _assumption(name: str, fixed: bool, lam_min: float, unreachable: tuple[str, ...]) -> Check:
@@ -312,7 +218,7 @@ def _analysed_mode(m, graph, gains: Gains) -> _Mode:
     return _mode(m.name, np.concatenate(listed) if listed else np.zeros(0), gains, unpinned, (lo, hi), m.count)
 
 
-def certify_analysis(analysis: Analysis, deployed: Deployed) -> GainsCertificate:
+def certify_analysis(analysis: Analysis, deployed: Deployed) -> Certificate:
     """The certificate from the numbers for one analysed topology (any size).
 
     Components whose spectrum is not listed (more than ``spectra.SPECTRUM_LIMIT`` followers) are
@@ -348,7 +254,7 @@ def _row_worst(decays: np.ndarray, lam: np.ndarray, rows: np.ndarray) -> np.ndar
     return np.stack([-filled[rows, k], lam[rows, k]], axis=1)
 
 
-def _batch(tops: list[Topology], deployed: Deployed) -> list[GainsCertificate]:
+def _batch(tops: list[Topology], deployed: Deployed) -> list[Certificate]:
     n = tops[0].n_followers
     owner = [(t, m) for t, top in enumerate(tops) for m in range(len(top.modes))]
     H, labels, pinned = _structure(n, [[tops[t].modes[m]] for t, m in owner])
@@ -393,7 +299,7 @@ def _batch(tops: list[Topology], deployed: Deployed) -> list[GainsCertificate]:
     return out
 
 
-def certify_gains(deployed: Deployed, topologies) -> list[GainsCertificate]:
+def certify_gains(deployed: Deployed, topologies) -> list[Certificate]:
     """Re-certify given gains against each topology, from the numbers only (NumPy).
 
     Parameters
@@ -405,11 +311,11 @@ def certify_gains(deployed: Deployed, topologies) -> list[GainsCertificate]:
 
     Returns
     -------
-    list of GainsCertificate
+    list of Certificate
         One per topology, in order.
     """
     topologies = list(topologies)
-    out: list[GainsCertificate | None] = [None] * len(topologies)
+    out: list[Certificate | None] = [None] * len(topologies)
     groups: dict[int, list[int]] = {}
     for k, top in enumerate(topologies):
         if top.n_followers <= DENSE_LIMIT:
@@ -420,7 +326,7 @@ def certify_gains(deployed: Deployed, topologies) -> list[GainsCertificate]:
             out[k] = certify_analysis(analyze(top), deployed)
     for n, idx in groups.items():
         modes = max(len(topologies[k].modes) for k in idx)
-        chunk = max(1, BATCH_ENTRIES // (n * n * (modes + 1)))
+        chunk = max(1, STACK_ENTRIES // (n * n * (modes + 1)))
         for start in range(0, len(idx), chunk):
             part = idx[start:start + chunk]
             for k, cert in zip(part, _batch([topologies[k] for k in part], deployed)):

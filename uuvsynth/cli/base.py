@@ -46,7 +46,9 @@ def guarded(fn):
         try:
             code = fn(*args, **kwargs)
         except UuvsynthError as exc:
-            click.echo(f"uuvsynth: error: {exc}", err=True)
+            from ..report.certification import follow_up_text
+
+            click.echo(f"uuvsynth: error: {exc}{follow_up_text(exc.follow_up)}", err=True)
             sys.exit(exc.exit_code)
         except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit):
             raise

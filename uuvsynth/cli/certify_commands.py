@@ -12,9 +12,9 @@ from pathlib import Path
 import click
 
 from ..errors import ConfigError, UuvsynthError
-from ..io.config import load_topology, override_design
+from ..io.config import DESIGN_PATHS, load_topology, override_design
 from .base import echo_json, guarded, warn
-from .options import design_options, gains_option, json_option
+from .options import design_options, gains_option, json_option, with_flags
 
 
 @click.command(epilog="""\b
@@ -38,7 +38,7 @@ def design(topology, output, as_json, design):
     from ..study.design import design as run_design
 
     top = load_topology(topology)
-    settings = override_design(top.design, **design)
+    settings = with_flags(override_design, top.design, design, DESIGN_PATHS)
     d = run_design(top, settings)
     output = output or f"{Path(topology).stem}.gains.yaml"
     if settings.for_network:
@@ -90,7 +90,7 @@ def certify(topologies, gains_path, as_json, junit):
 
 def _designed(paths):
     """``certify TOPOLOGY…``: each file designed and certified, as it completes."""
-    from ..report.certification import Outcome, design_outcome
+    from ..report.certification import Outcome, design_outcome, follow_up_text
     from ..study.design import design as run_design
 
     for path in paths:
@@ -98,7 +98,8 @@ def _designed(paths):
         try:
             yield design_outcome(path, run_design(load_topology(path)), time.perf_counter() - start)
         except UuvsynthError as exc:
-            yield Outcome(path, exc.exit_code, (str(exc),), seconds=time.perf_counter() - start)
+            yield Outcome(path, exc.exit_code, (f"{exc}{follow_up_text(exc.follow_up)}",),
+                          seconds=time.perf_counter() - start)
 
 
 def _recertified(gains_path: str, paths):

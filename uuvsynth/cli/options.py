@@ -11,10 +11,29 @@ import functools
 
 import click
 
+from ..errors import ConfigError
 from ..io.config import FORMULATIONS, OBJECTIVES, SOLVERS
 from ..io.scenario import ACTUATOR_PRESETS, INTEGRATORS, MODELS
 
 ONE_DOCUMENT = "Print one JSON document instead of text."
+
+
+def flag(keyword: str) -> str:
+    """The option of a library keyword: ``sensing_rate`` → ``--sensing-rate``."""
+    return "--" + keyword.replace("_", "-")
+
+
+def with_flags(override, settings, values: dict, paths: dict):
+    """``override(settings, **values)`` (a library ``override_*``), its errors naming the options the user
+    typed rather than the YAML paths (``paths``: keyword → path) they did not write."""
+    try:
+        return override(settings, **values)
+    except ConfigError as exc:
+        msg = str(exc)
+        for key, value in values.items():
+            if value is not None:
+                msg = msg.replace(paths[key], flag(key))
+        raise ConfigError(msg) from None
 
 
 def _apply(fn, options):

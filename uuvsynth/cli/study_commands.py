@@ -12,9 +12,9 @@ import click
 
 from ..errors import ConfigError
 from ..io.config import load_topology
-from ..io.scenario import override_verify
+from ..io.scenario import OPTION_PATHS, override_verify
 from .base import check_workers, echo_json, guarded, progress, warn
-from .options import executor_options, gains_option, json_option, scenario_options
+from .options import executor_options, gains_option, json_option, scenario_options, with_flags
 
 
 def _analysed(top):
@@ -100,7 +100,7 @@ def verify(topology, gains_path, scenario, plots_dir, save, as_json):
     from ..study.gains import flown_verdict, obtain_gains
 
     top = load_topology(topology)
-    settings = override_verify(top.verify, **scenario)
+    settings = with_flags(override_verify, top.verify, scenario, OPTION_PATHS)
     analysis = _analysed(top)
     obtained = obtain_gains(top, gains_path, analysis=analysis, same_topology=True)
     warn(*obtained.warnings)

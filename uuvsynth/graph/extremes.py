@@ -57,7 +57,7 @@ def _factor(A):
     return splu(A.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
 
 
-def _highest(H) -> float:
+def highest(H) -> float:
     """``λ_max`` by Lanczos, or Gershgorin's bound when Lanczos is slow (clustered
     tops of long chains); used for reporting only — certificates use the bound itself."""
     from scipy.sparse.linalg import ArpackNoConvergence, eigsh
@@ -267,7 +267,7 @@ def extreme_eigenvalues(H, pinned: bool, where: str = "component") -> tuple[floa
         shift = 0.0 if pinned else SHIFT * float(np.max(2 * H.diagonal()))  # H^p + shift·I is nonsingular
         lu = _factor(H + shift * _identity(H.shape[0])) if factorise else None
         mu, top = _ritz_lowest(H, pinned, lu)
-        top = _highest(H) if top is None else top
+        top = highest(H) if top is None else top
         if pinned:
             return _pinned_bound(H, mu, _shifted_solver(H, lu), where), top
         return _laplacian_bound(H, mu, where), top

@@ -21,11 +21,11 @@ import numpy as np
 from ..errors import TopologyError
 from ..io.config import Topology
 from ..io.resources import check_dense_spectrum
-from .extremes import _highest, extreme_eigenvalues
+from .extremes import extreme_eigenvalues, highest
 from .topology import Component, Graph, assumption_message, blocks, topology_graphs, union_graph
 
 SPECTRUM_LIMIT = 2000  # followers per component: up to this many, the whole spectrum (dense eigvalsh)
-BATCH_ENTRIES = 2**24  # matrix entries per batched eigvalsh (128 MB of float64)
+EIGVALSH_ENTRIES = 2**24  # matrix entries per batched eigvalsh (128 MB of float64)
 
 
 @dataclass(frozen=True)
@@ -171,7 +171,7 @@ def _dense_spectra(graph: Graph, comps: list[Component]) -> list[np.ndarray]:
     for k, c in enumerate(comps):
         by_size.setdefault(c.size, []).append(k)
     for s, idx in by_size.items():
-        chunk = max(1, BATCH_ENTRIES // (s * s))
+        chunk = max(1, EIGVALSH_ENTRIES // (s * s))
         for start in range(0, len(idx), chunk):
             part = idx[start:start + chunk]
             lam = np.linalg.eigvalsh(blocks(graph, np.stack([comps[k].nodes for k in part])))
@@ -225,7 +225,7 @@ def largest_eigenvalue(graph: Graph) -> float:
     above by :func:`~uuvsynth.graph.kernel.gershgorin` should it not converge)."""
     if graph.dense:
         return float(np.linalg.eigvalsh(graph.H)[-1]) if graph.n else 0.0
-    return _highest(graph.H)
+    return highest(graph.H)
 
 
 def _assumption(topology: Topology, graphs: tuple[Graph, ...], modes: tuple[ModeSpectrum, ...]) -> AssumptionCheck:

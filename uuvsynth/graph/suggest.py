@@ -27,7 +27,7 @@ from .topology import Graph, build_graph, topology_graphs
 FULL_CANDIDATES = 2000  # followers: up to this many, every missing link is a candidate
 EXTREMES = 32
 WEIGHT = 1.0  # weight of a suggested link or pin
-FLEET_LIMIT = 5000  # followers: the eigenvectors are dense (eigh of the whole H per candidate tried)
+SUGGEST_FLEET_LIMIT = 5000  # followers: the eigenvectors are dense (eigh of the whole H per candidate tried)
 
 
 @dataclass(frozen=True)
@@ -102,9 +102,10 @@ def suggest(topology: Topology, count: int) -> tuple[Suggestion, ...]:
     tuple of Suggestion
         Mode by mode, in the order picked.
     """
-    if topology.n_followers > FLEET_LIMIT:
-        raise ConfigError(f"{topology.source}: followers: --suggest handles fleets of up to {FLEET_LIMIT:,} followers "
-                          f"(dense eigenvectors), this one has {topology.n_followers:,}")
+    if topology.n_followers > SUGGEST_FLEET_LIMIT:
+        raise ConfigError(f"{topology.source}: followers: the suggestions handle fleets of up to "
+                          f"{SUGGEST_FLEET_LIMIT:,} followers (dense eigenvectors), this one has "
+                          f"{topology.n_followers:,}")
     names = topology.followers
     out = []
     for graph in topology_graphs(topology):

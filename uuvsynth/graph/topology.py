@@ -89,11 +89,6 @@ class Graph:
         return self._matrix(np.zeros(self.n), 1.0)
 
     @cached_property
-    def laplacian(self):
-        """``L = D − A_G``, shape (N, N)."""
-        return self._matrix(self.degree, -1.0)
-
-    @cached_property
     def H(self):
         """Structure matrix ``H = L + B``, shape (N, N), symmetric positive semidefinite."""
         return self._matrix(self.degree + self.b, -1.0)

@@ -14,14 +14,13 @@ The graph sections (followers, modes, schedule) are read by :mod:`uuvsynth.io.mo
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from ..errors import ConfigError
-from .modes import Mode, Schedule, _followers, _graph, _schedule
+from .modes import Mode, Schedule, parse_followers, parse_graph, parse_schedule
 from .resources import check_design
 from .scenario import VerifySettings, parse_verify
 from .yamlio import N_DOF, Reader, kind, read_yaml
@@ -109,9 +108,6 @@ class Topology:
         """True for a switching set (more than one mode)."""
         return len(self.modes) > 1
 
-    def mode_index(self, name: str) -> int:
-        return [m.name for m in self.modes].index(name)
-
 
 def _design(r: Reader, node: Any) -> DesignSettings:
     d = r.mapping(node, "design", tuple(DesignSettings.__dataclass_fields__))
@@ -160,17 +156,17 @@ def parse_topology(doc: Any, source: str = "<topology>", sha256: str | None = No
     top = r.mapping(doc, "", _TOP_KEYS, required=("followers",), what=" (a topology file starts with 'followers:')")
     if "schema" in top and top["schema"] != SCHEMA:
         raise r.fail("schema", f"unsupported schema {top['schema']!r}; this version reads {SCHEMA!r}")
-    followers = _followers(r, top["followers"])
+    followers = parse_followers(r, top["followers"])
     index = {name: k for k, name in enumerate(followers)}
 
     verify = parse_verify(r, top.get("verify", {}), index)
-    modes, generated_schedule, generator = _graph(r, top, followers, index, verify)
+    modes, generated_schedule, generator = parse_graph(r, top, followers, index, verify)
     check_design(f"{source}: followers", len(followers), [len(m.edges) for m in modes])
     schedule = None
     if len(modes) > 1:
         if "schedule" not in top and generated_schedule is None:
             raise r.fail("schedule", f"a switching set of {len(modes)} modes needs a schedule (sequence, dwell)")
-        schedule = _schedule(r, top.get("schedule", generated_schedule), modes)
+        schedule = parse_schedule(r, top.get("schedule", generated_schedule), modes)
     elif "schedule" in top:
         raise r.fail("schedule", "a schedule needs at least two modes; remove it for a fixed topology")
 
@@ -211,18 +207,14 @@ def load_topology(path: str | Path) -> Topology:
     return parse_topology(doc, source=str(path), sha256=hashlib.sha256(raw).hexdigest())
 
 
+DESIGN_PATHS = {f.name: f"design.{f.name}" for f in fields(DesignSettings)}  # keyword → the YAML path errors name
+
+
 def override_design(settings: DesignSettings, source: str = "command line", **values: Any) -> DesignSettings:
     """Replace fields of a :class:`DesignSettings`, validated like the file's ``design:`` section.
 
     ``None`` values are ignored, so CLI options that were not given leave the file's values.
     """
     given = {k: v for k, v in values.items() if v is not None}
-    try:
-        parsed = _design(Reader(source), given)
-    except ConfigError as exc:
-        # Name the option the user typed rather than a YAML path they did not write.
-        msg = str(exc)
-        for key in given:
-            msg = msg.replace(f"design.{key}", "--" + key.replace("_", "-"))
-        raise ConfigError(msg) from None
+    parsed = _design(Reader(source), given)  # errors name the setting's YAML path, design.<keyword>
     return replace(settings, **{k: getattr(parsed, k) for k in given})

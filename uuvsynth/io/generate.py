@@ -33,8 +33,9 @@ import numpy as np
 
 from .yamlio import Reader
 
+ORDERS = ("cyclic", "random")  # schedule orders (the topology file's schedule.order and generated modes')
+
 GRAPHS = ("ring", "line", "grid", "star", "complete", "random-geometric", "erdos-renyi")
-ORDERS = ("cyclic", "random")
 _PARAMS = {"ring": (), "line": (), "star": (), "complete": (), "grid": ("rows", "cols"),
            "random-geometric": ("range", "box"), "erdos-renyi": ("probability", "mean_degree")}
 _KEYS = ("graph", "seed", "weight", "pins", "modes", "range", "box", "rows", "cols", "probability", "mean_degree")

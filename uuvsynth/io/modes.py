@@ -11,12 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from .generate import generate, read_edges_file
+from .generate import ORDERS, generate, read_edges_file
 from .resources import check_design
 from .scenario import VerifySettings
 from .yamlio import Reader, join, kind
-
-ORDERS = ("cyclic", "random")
 
 
 @dataclass(frozen=True)
@@ -63,7 +61,7 @@ class Schedule:
         return float(sum(self.dwell))
 
 
-def _followers(r: Reader, node: Any) -> tuple[str, ...]:
+def parse_followers(r: Reader, node: Any) -> tuple[str, ...]:
     if isinstance(node, (int, float)) and not isinstance(node, bool):
         count = r.integer(node, "followers", minimum=1)
         check_design(f"{r.source}: followers", count, [0])  # before building a name per follower
@@ -122,7 +120,7 @@ def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]
     )
 
 
-def _schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
+def parse_schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
     r.mapping(node, "schedule", ("sequence", "dwell", "order"), required=("dwell",))
     names = [m.name for m in modes]
     seq_node = node.get("sequence", names)
@@ -164,7 +162,7 @@ def _mode_from_arrays(r: Reader, path: str, name: str, i, j, w, pins, followers:
     return Mode(name, edges, tuple(pins))
 
 
-def _graph(r: Reader, top: dict, followers: tuple[str, ...], index: dict[str, int], verify: VerifySettings):
+def parse_graph(r: Reader, top: dict, followers: tuple[str, ...], index: dict[str, int], verify: VerifySettings):
     """The modes (and a generated schedule and the generator's record) from edges, modes,
     edges_file or generate."""
     given = [k for k in ("modes", "edges", "edges_file", "generate") if k in top]

@@ -60,15 +60,15 @@ def check_design(where: str, followers: int, edges_per_mode: list[int]) -> None:
 def check_dense_spectrum(where: str, size: int) -> None:
     """Refuse a dense eigen-decomposition that would not fit in memory."""
     _check(DENSE_BYTES * float(size) ** 2, where, f"the whole spectrum of a component of {size:,} followers",
-           "drop --full-spectrum: λ_min and λ_max are computed without it")
+           "ask for λ_min and λ_max alone: they are computed without the whole spectrum")
 
 
 def check_simulation(where: str, rows: int, records: int, record: bool) -> None:
     """Refuse a simulation whose state (and records) would not fit in memory."""
     need = STATE_BYTES * rows + (RECORD_BYTES * rows * records if record else 0)
     what = f"simulating {rows:,} vehicle rows" + (f" with {records:,} whole records" if record else "")
-    _check(need, where, what, "record less (--record-dt), fewer runs, or no --plots/--save" if record
-           else "fewer runs or followers")
+    _check(need, where, what, "record less often (verify.record_dt), fewer runs, or no whole trajectories "
+                              "(figures, saved runs)" if record else "fewer runs or followers")
 
 
 def check_steps(where: str, duration: float, dt: float) -> None:

@@ -6,9 +6,8 @@ start, and the impairments of a real acoustic network and real actuators — sam
 delayed lossy communication and actuator limits. Everything here only records what was asked; the
 stages that simulate it are :mod:`uuvsynth.sim.actuators`, :mod:`uuvsynth.sim.impairments` and
 :mod:`uuvsynth.sim.simulation`. Every impairment is off by default, so the paper's scenario is unchanged.
-
-Somewhat over 400 lines, a fifth of them docstrings: one dataclass per YAML mapping and its reader, kept
-together so that a key's type, default and validation are read in one place.
+One dataclass per YAML mapping and its reader stand together, so that a key's type, default and
+validation are read in one place.
 """
 
 from __future__ import annotations
@@ -185,9 +184,14 @@ class VerifySettings:
     actuators: ActuatorSettings = field(default_factory=ActuatorSettings)
 
     @property
+    def ideal_network(self) -> bool:
+        """Continuous, exact sensing and instant comms: no network to certify or to simulate."""
+        return self.sensing.ideal and self.comms.ideal
+
+    @property
     def idealised(self) -> bool:
-        """No impairment: continuous noise-free sensing, instant comms, unlimited actuators."""
-        return self.sensing.ideal and self.comms.ideal and self.actuators.ideal
+        """No impairment: an ideal network and unlimited actuators."""
+        return self.ideal_network and self.actuators.ideal
 
     def realisation(self, seed: int) -> "VerifySettings":
         """The settings of the realisation ``seed``: that seed, and a plant uncertainty drawn
@@ -378,7 +382,7 @@ def check_verify(r: Reader, v: VerifySettings) -> VerifySettings:
 # Command-line overrides
 # --------------------------------------------------------------------------------------------------
 
-# Option name → (YAML path inside verify:, section key, field); a None section is a top-level field.
+# Keyword of override_verify → (section, field) of verify:; a None section is a top-level field.
 _OPTIONS = {
     "model": (None, "model"), "duration": (None, "duration"), "dt": (None, "dt"), "seed": (None, "seed"),
     "integrator": (None, "integrator"), "record_dt": (None, "record_dt"),
@@ -388,15 +392,20 @@ _OPTIONS = {
 }
 
 
+# Keyword of override_verify → the YAML path an error about it names.
+OPTION_PATHS = {key: "verify." + ".".join(p for p in path if p) for key, path in _OPTIONS.items()} | {
+    "actuators": "verify.actuators"}
+
+
 def override_verify(settings: VerifySettings, source: str = "command line", *, actuators: str | None = None,
                     **values: Any) -> VerifySettings:
-    """Replace fields of a :class:`VerifySettings` from command-line options, validated like the file.
+    """Replace fields of a :class:`VerifySettings` (from command-line options), validated like the file.
 
     ``values`` are ``model``, ``duration``, ``dt``, ``integrator``, ``record_dt``, ``seed``,
     ``baseline``, ``uncertainty``, ``runs``, ``sensing_rate``, ``noise``, ``delay``, ``loss``;
     ``actuators`` is a preset (``remus100``, ``bluerov2-heavy``) or ``none`` (no limits). ``None``
-    values are ignored, so options that were not given keep the file's
-    values. Errors name the option (``--noise: must be >= 0, got -1.0``).
+    values are ignored, so options that were not given keep the file's values. Errors name the
+    setting's YAML path (``OPTION_PATHS``: ``command line: verify.sensing.noise: must be >= 0``).
     """
     given = {k: v for k, v in values.items() if v is not None}
     unknown = set(given) - set(_OPTIONS)
@@ -408,15 +417,13 @@ def override_verify(settings: VerifySettings, source: str = "command line", *, a
         (doc.setdefault(section, {}) if section else doc)[name] = value
     if actuators is not None:
         if actuators not in ("none",) + ACTUATOR_PRESETS:
-            raise ConfigError(f"--actuators: must be one of none, {', '.join(ACTUATOR_PRESETS)}, got {actuators!r}")
+            raise ConfigError(f"{source}: verify.actuators: must be one of none, {', '.join(ACTUATOR_PRESETS)}, "
+                              f"got {actuators!r}")
         doc["actuators"] = {} if actuators == "none" else {"preset": actuators}
     r = Reader(source)
-    try:
-        parsed = parse_verify(r, _merge_sections(settings, doc), {})
-        merged = replace(settings, **{k: getattr(parsed, k) for k in doc})
-        return check_verify(r, merged)
-    except ConfigError as exc:
-        raise ConfigError(_name_options(str(exc), given, actuators)) from None
+    parsed = parse_verify(r, _merge_sections(settings, doc), {})
+    merged = replace(settings, **{k: getattr(parsed, k) for k in doc})
+    return check_verify(r, merged)
 
 
 def _merge_sections(settings: VerifySettings, doc: dict) -> dict:
@@ -428,13 +435,3 @@ def _merge_sections(settings: VerifySettings, doc: dict) -> dict:
             current = {f.name: getattr(getattr(settings, section), f.name) for f in fields(getattr(settings, section))}
             out[section] = {**current, **doc[section]}
     return out
-
-
-def _name_options(msg: str, given: dict, actuators: str | None) -> str:
-    """Name the option the user typed rather than a YAML path they did not write."""
-    for key in given:
-        section, name = _OPTIONS[key]
-        msg = msg.replace(f"verify.{section}.{name}" if section else f"verify.{name}", "--" + key.replace("_", "-"))
-    if actuators is not None:
-        msg = msg.replace("verify.actuators", "--actuators")
-    return msg

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-N_DOF = 5
+from ..io.yamlio import N_DOF
 
 # Per-channel extended follower model (49)–(54): x_s = [p; v; d] of one output channel.
 A_s = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
@@ -117,8 +117,8 @@ def _cubic_max_real(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     # The other two roots solve s² + β s + γ = 0 with a = β − r, b = γ − rβ, c = −rγ (division by s − r):
     # β = a + r, γ = b + rβ, unless r dominates them (|r|³ > 8|c|, so |r| > 2√|γ|, and a + r cancels:
     # |β| < |r|/2): then a + r loses |a|/|β| of β's digits (1e-10 relative for a pair at −1e-3 beside
-    # a root at −1e4), and Vieta's γ = −c/r, β = (γ − b)/r keep them. (Without the cancellation test a
-    # root r ≈ 0 of a cubic with c = 0 counted as dominant, and β = −b/r blew up.)
+    # a root at −1e4), and Vieta's γ = −c/r, β = (γ − b)/r keep them. The cancellation test keeps a root
+    # r ≈ 0 of a cubic with c = 0 from counting as dominant (β = −b/r would blow up).
     beta, gamma = a + r, b + r * (a + r)
     dominant = (np.abs(r) ** 3 > 8 * np.abs(c)) & (np.abs(beta) < np.abs(r) / 2)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -6,6 +6,7 @@ Documents (``--json``, and the topology head of every gains file) and text. A mo
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 from ..graph.topology import brief
@@ -126,13 +127,19 @@ def analysis_text(analysis: Analysis, full: bool = False) -> str:
     return "\n".join(lines)
 
 
+def _rho(x: float) -> str:
+    """A dwell map's ρ in 9 characters: the number, or ``—`` where it was not resolved (or not computed)."""
+    return f"{x:9.4g}" if math.isfinite(x) else f"{'—':>9}"
+
+
 def dwell_map_text(m: DwellMap) -> str:
     lines = ["  dwell-time map (common dwell τ per entry of the cyclic sequence):",
              "      τ (s)     ρ_obs      ρ_ctl"]
     step = max(1, m.dwell.size // 25)
     for k in range(0, m.dwell.size, step):
-        flag = "" if m.rho_obs[k] < 1 and m.rho_ctl[k] < 1 else "   unstable"
-        lines.append(f"    {m.dwell[k]:8.4g}  {m.rho_obs[k]:9.4g}  {m.rho_ctl[k]:9.4g}{flag}")
+        obs, ctl = m.rho_obs[k], m.rho_ctl[k]
+        flag = "" if obs < 1 and ctl < 1 else "   unstable" if obs >= 1 or ctl >= 1 else "   not resolved"
+        lines.append(f"    {m.dwell[k]:8.4g}  {_rho(obs)}  {_rho(ctl)}{flag}")
     stable = ", ".join(f"[{a:.4g}, {b:.4g}] s" for a, b in m.stable) or "none on this grid"
     lines.append(f"  stable dwell times: {stable}")
     return "\n".join(lines)

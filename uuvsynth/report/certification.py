@@ -15,22 +15,57 @@ from ..io.output import fmt, plain, vec
 from .analysis import describe_topology
 
 if TYPE_CHECKING:
-    from ..certificate.checks import Certificate
-    from ..certificate.netcert import NetworkCertificate
-    from ..certificate.recertify import GainsCertificate
+    from ..certificate.network import NetworkCertificate
+    from ..certificate.verdict import Certificate
     from ..study.design import Design
     from ..study.gains import Recertified
     from ..study.netdesign import NetworkDesign
 
 
+def radius_document(r) -> dict:
+    """A :class:`~uuvsynth.certificate.radius.Radius`: ρ, how it was obtained and, when it is not
+    resolved (ρ null), what is known."""
+    doc = {"rho": r.rho, "method": r.method.value}
+    if r.rho is None:
+        doc["unresolved"] = r.unresolved()
+    elif r.bound is not None:
+        doc["lower_bound"] = r.bound
+    return doc
+
+
+def radius_text(r, digits: str = ".4g") -> str:
+    """ρ in words: the number, ``≥ x`` from a verified eigenpair, or ``not resolved after k products``."""
+    if r.rho is None:
+        return r.unresolved()
+    return f"≥ {r.bound:{digits}}" if r.bound is not None else f"{r.rho:{digits}}"
+
+
+FOLLOW_UPS = {"suggest": "; `uuvsynth analyze {0} --suggest 3` proposes links or pins that raise it",
+              "dwell-map": " (`uuvsynth analyze {0} --dwell-map`)",
+              "redesign": "; run `uuvsynth design {0}` again (or `uuvsynth certify --gains {1} {0}` to check them "
+                          "against it)",
+              "recertify": "; `uuvsynth certify --gains` re-certifies a changed topology directly"}
+
+
+def follow_up_text(hint) -> str:
+    """The command that runs a hint's follow-up, as it is appended to the hint (or to an error)."""
+    return "" if hint is None or hint.follow_up is None else FOLLOW_UPS[hint.follow_up].format(*hint.args)
+
+
+def hint_text(hint) -> str:
+    """A :class:`~uuvsynth.certificate.verdict.Hint` in words, with the command of its follow-up."""
+    return hint.text + follow_up_text(hint)
+
+
 def network_document(net: NetworkCertificate) -> dict:
     """``certificate.network``: ρ_net of (57) per ``period`` seconds, its verdict, and (101) beside it."""
+    deso = radius_document(net.deso)
     return {
-        "certified": net.certified, "rho": net.deso.rho, "period": net.period, "method": net.deso.method,
-        "limit": net.deso.limit, "size": net.deso.size, "rate": net.rate, "network": net.network, "loss": net.loss,
-        "mean_square_rho": net.mean_square_rho,
+        "certified": net.certified, "rho": deso.pop("rho"), "period": net.period, "method": deso.pop("method"),
+        **deso, "limit": net.deso.limit, "size": net.deso.size, "rate": net.rate, "network": net.network,
+        "loss": net.loss, "mean_square_rho": net.mean_square_rho,
         "margins": None if net.margins is None else margins_document(net.margins), "predicted": net.predicted,
-        "baseline": {"rho": net.baseline.rho, "method": net.baseline.method},
+        "baseline": radius_document(net.baseline),
         "notes": list(net.notes),
     }
 
@@ -38,7 +73,9 @@ def network_document(net: NetworkCertificate) -> dict:
 def network_lines(net: NetworkCertificate) -> list[str]:
     """Text of the network certificate: one line per quantity."""
     def rho(r) -> str:
-        return f"undecided ({r.method})" if r.rho is None else f"{r.rho:.4g} ({r.method}, {r.size} states)"
+        if r.rho is None:
+            return f"undecided ({r.method.value}, {r.size:,} states: {r.unresolved()})"
+        return f"{radius_text(r)} ({r.method.value}, {r.size} states)"
 
     verdict = "certified" if net.certified else "NOT certified"
     lines = [f"  network ({net.network}): ρ_net = {rho(net.deso)} per {net.period:g} s — {verdict} (ρ_net < "
@@ -63,7 +100,7 @@ MARGIN_NAMES = {"delay": "comms delay", "comms_rate": "comms rate", "latency": "
 
 
 def margin_line(name: str, m) -> str:
-    """``delay margin 0.085 s — this network: 0.2 s`` and the like (a :class:`uuvsynth.certificate.netcert.Margin`)."""
+    """``delay margin 0.085 s — this network: 0.2 s`` and the like (a :class:`uuvsynth.certificate.network.Margin`)."""
     if m.value is None:
         first = "0 s" if m.unit == "s" else "the fastest rate scanned"
         what = f"none (not certified even at {first})"
@@ -80,6 +117,26 @@ def margins_document(margins) -> dict:
     return {name: (m.value if m.value is not None and not m.above else m.label) for name, m in margins.items()}
 
 
+def monodromy_document(mono) -> dict:
+    """``certificate.monodromy``: ρ and rate (1/s) of each error system over one period; an unresolved ρ
+    is null with what is known beside it."""
+    doc = {"rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl, "period": mono.period,
+           "rate_obs": mono.rate_obs, "rate_ctl": mono.rate_ctl}
+    for key, r in (("obs", mono.obs), ("ctl", mono.ctl)):
+        if r.rho is None:
+            doc[f"unresolved_{key}"] = r.unresolved()
+        elif r.bound is not None:
+            doc[f"lower_bound_{key}"] = r.bound
+    return doc
+
+
+def monodromy_text(mono) -> str:
+    """``monodromy over 2 s: ρ_obs = 0.2233, ρ_ctl = 0.2637 (rates −0.75, −0.666 1/s)``, or what is known."""
+    rates = [f"{r:.4g}" for r in (mono.rate_obs, mono.rate_ctl) if r is not None]
+    return (f"monodromy over {mono.period:g} s: ρ_obs = {radius_text(mono.obs, '.4f')}, "
+            f"ρ_ctl = {radius_text(mono.ctl, '.4f')}" + (f" (rates {', '.join(rates)} 1/s)" if rates else ""))
+
+
 def certificate_document(cert: Certificate) -> dict:
     mono = cert.monodromy
     doc = {
@@ -89,12 +146,9 @@ def certificate_document(cert: Certificate) -> dict:
             {"name": c.name, "value": c.value, "limit": c.limit, "passed": c.passed, "detail": c.detail}
             for c in cert.checks
         ],
-        "monodromy": None if mono is None else {
-            "rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl, "period": mono.period,
-            "rate_obs": mono.rate_obs, "rate_ctl": mono.rate_ctl,
-        },
+        "monodromy": None if mono is None else monodromy_document(mono),
         "notes": list(cert.notes),
-        "hints": list(cert.hints),
+        "hints": [hint_text(h) for h in cert.hints],
     }
     if cert.network is not None:  # files without a network section: the document is unchanged
         doc["network"] = network_document(cert.network)
@@ -116,16 +170,14 @@ def design_text(d: Design, output: str | None = None) -> str:
         if c.kind.decay:
             lines.append(f"  {'ok  ' if c.passed else 'FAIL'} {c.name}: max Re eig = {c.value:.5g} (limit {c.limit:g})")
     if cert.monodromy is not None:
-        mo = cert.monodromy
-        lines.append(f"  monodromy over {mo.period:g} s: ρ_obs = {mo.rho_obs:.4f}, ρ_ctl = {mo.rho_ctl:.4f} "
-                     f"(rates {mo.rate_obs:.4g}, {mo.rate_ctl:.4g} 1/s)")
+        lines.append(f"  {monodromy_text(cert.monodromy)}")
     if cert.network is not None:
         lines += network_lines(cert.network)
     lines += [f"  note: {n}" for n in cert.notes]
     passed = sum(c.passed for c in cert.checks)
     lines.append(f"  checks: {passed}/{len(cert.checks)} passed")
     lines += [f"  not certified: {r}" for r in cert.reasons]
-    lines += [f"  hint: {h}" for h in cert.hints]
+    lines += [f"  hint: {hint_text(h)}" for h in cert.hints]
     verdict = "CERTIFIED" if cert.certified else "NOT CERTIFIED"
     lines.append(f"{verdict}" + (f" — gains written to {output}" if output else ""))
     return "\n".join(lines)
@@ -142,7 +194,8 @@ def network_design_text(d: NetworkDesign, output: str | None = None) -> str:
     run = sum(x.e_p is not None for x in d.candidates)
     lines = [describe_topology(d.analysis.topology),
              f"  for_network: {len(d.candidates)} candidates, {run} run, {d.seconds:.1f} s of {d.budget:g} s"
-             + ("" if d.complete else " — budget spent: best of those run"),
+             + ("" if d.complete else " — budget spent: best of those run")
+             + (" — reused: the earlier search of this file, unchanged" if d.reused else ""),
              f"  chosen: {what}",
              f"  L_s = {vec(c.gains.L_s)}   (certified decay α_o = {c.alpha_o:.4g} 1/s)",
              f"  K_s = {vec(c.gains.K_s)}   (certified decay α_c = {c.alpha_c:.4g} 1/s)",
@@ -177,7 +230,7 @@ class Outcome:
 def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
     """``certify TOPOLOGY``: the design's verdict."""
     mono, net = d.certificate.monodromy, d.certificate.network
-    rho = f"  ρ_obs = {mono.rho_obs:.4f}  ρ_ctl = {mono.rho_ctl:.4f}" if mono else ""
+    rho = f"  ρ_obs = {radius_text(mono.obs, '.4f')}  ρ_ctl = {radius_text(mono.ctl, '.4f')}" if mono else ""
     doc = {} if net is None else {"network": network_document(net)}
     return Outcome(file, d.exit_code, d.certificate.reasons, f"λ0 = {d.analysis.lambda0:.6f}{rho}{_net_summary(net)}",
                    doc, seconds=seconds)
@@ -186,15 +239,16 @@ def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
 def _net_summary(net: NetworkCertificate | None) -> str:
     if net is None:
         return ""
-    return "  ρ_net = " + ("undecided" if net.deso.rho is None else f"{net.deso.rho:.4f}") + f" per {net.period:g} s"
+    rho = "undecided" if net.deso.rho is None else radius_text(net.deso, ".4f")
+    return f"  ρ_net = {rho} per {net.period:g} s"
 
 
-def gains_outcome(cert: GainsCertificate, seconds: float) -> Outcome:
+def gains_outcome(cert: Certificate, seconds: float) -> Outcome:
     """``certify --gains GAINS TOPOLOGY``: the deployed gains' verdict, with the achieved decays."""
     mono = cert.monodromy
     decay = (f"decay obs {fmt(cert.decay_obs, 4)} (≥ {cert.alpha_o:g}), ctl {fmt(cert.decay_ctl, 4)} "
              f"(≥ {cert.alpha_c:g}) 1/s")
-    rho = f", ρ_obs = {mono.rho_obs:.4f}, ρ_ctl = {mono.rho_ctl:.4f}" if mono else ""
+    rho = f", ρ_obs = {radius_text(mono.obs, '.4f')}, ρ_ctl = {radius_text(mono.ctl, '.4f')}" if mono else ""
     doc = {"lambda0": cert.lambda0,
            "decay": {"observer": cert.decay_obs, "controller": cert.decay_ctl},
            "monodromy": None if mono is None else {"rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl,

@@ -75,9 +75,10 @@ def network_search_document(d: NetworkDesign) -> dict:
     """The search of the network-aware design: objective, constraints, budget, every candidate."""
     from ..study.netdesign import EXCEED
 
+    reused = {"reused": True} if d.reused else {}  # the earlier search of the same file (io.cache)
     return {
         "objective": "predicted e_p = noise RMS (periodic Lyapunov) + the worst e_p of the noise-free linear "
-                     "run's second half",
+                     "run's second half", **reused,
         "constraints": {"rho_net_max": d.rho_max, "peak_input_limit": None if d.limit is None else list(d.limit),
                         "sigmas": None if d.chosen is None else d.chosen.sigmas, "exceed_per_run": EXCEED},
         "budget_s": d.budget, "seconds": d.seconds, "complete": d.complete,

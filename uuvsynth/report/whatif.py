@@ -8,6 +8,7 @@ import numpy as np
 
 from ..io.output import fmt, plain, vec
 from .analysis import describe_topology
+from .certification import radius_text
 
 if TYPE_CHECKING:
     from ..study.whatif import FailureResult, Redesign, WhatIf
@@ -86,7 +87,7 @@ def _failure_line(r: FailureResult, w: WhatIf | Redesign) -> str:
     if r.decay_obs is not None:
         parts.append(f"decay obs {fmt(r.decay_obs)}, ctl {fmt(r.decay_ctl)} 1/s")
     if r.monodromy is not None:
-        parts.append(f"ρ {r.monodromy.rho_obs:.3f}/{r.monodromy.rho_ctl:.3f}")
+        parts.append(f"ρ {radius_text(r.monodromy.obs, '.3f')}/{radius_text(r.monodromy.ctl, '.3f')}")
     parts.append(f"margin {fmt(r.margin, 3)} 1/s")
     if redesign and not r.certified:
         parts.append(f"not certified: {r.reasons[0]}")

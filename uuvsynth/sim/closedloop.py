@@ -1,5 +1,10 @@
 """sim — the fleet's closed-loop right-hand side: plant, actuators, DESO (55)–(56), laws (57)/(101).
 
+The laws and the observer are :mod:`uuvsynth.lmi.laws` (their one definition), evaluated here on
+the stacked arrays of the fleet; what each row's law reads (the sensed or the relative estimate,
+whether it cancels d̂, what its packets carry) are that module's :class:`~uuvsynth.lmi.laws.Law`
+attributes, as per-row columns when laws are stacked.
+
 The fleet state is one array shaped ``[row, channel, component]`` = ``(R·N, 5, K)``, the runs
 (model × law × realisation) stacked along the vehicle axis: component 0 is the output ``p_i = η_i``,
 1 the plant's velocity (``v_i`` for the double integrator (49), body rates ``ν_i`` for the 5-DOF
@@ -19,38 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..certificate.events import predicted
 from ..graph.topology import Graph
 from ..lmi.channel import Gains
+from ..lmi.laws import LAWS, command, innovation, observer_rates
 from .actuators import Actuators
 from .leader import Leader
 from .models import ForceTerms, Kinematics, Plant, acceleration, feedback_linearization, linearized_input
-
-
-def linear_parts(law: str, L_s: np.ndarray, K_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A0, A1, e_u)`` of a double-integrator row (49) under an ideal network, per channel.
-
-    On the components ``x = [p, v, p̂, v̂, d̂]`` of :meth:`ClosedLoop.rates`,
-    ``ẋ_i = A0 x_i + A1 Σ_j h_ij x_j + e_u f_u + e_v d_i`` with the law's known input
-    ``f_u = −k1 ((H r)_i + b_i p_0) − k2 b_i v_0``: the DESO (55)–(56) with (57), or (101) whose
-    rows hold their estimates. :class:`uuvsynth.sim.integrate.ExactLinear` propagates it exactly.
-    """
-    l1, l2, l3 = L_s
-    k1, k2 = K_s
-    A0, A1, e_u = np.zeros((5, 5)), np.zeros((5, 5)), np.zeros(5)
-    A0[0, 1] = 1.0  # ṗ = v
-    if law == "deso":
-        A0[1, 4] = -1.0  # u = k1 H p̂ + k2 H v̂ − d̂ (57) ...
-        A0[2, 3] = 1.0  # p̂̇ = v̂ − l1 ζ, ζ = H (p̂ − p) (56)
-        A1[1, 2] = A1[3, 2] = k1
-        A1[1, 3] = A1[3, 3] = k2  # ... into v̇ = u + d and v̂̇ = d̂ + u − l2 ζ (d̂ cancels there)
-        for row, gain in ((2, l1), (3, l2), (4, l3)):
-            A1[row, 2] -= gain
-            A1[row, 0] += gain
-        e_u[[1, 3]] = 1.0
-    else:
-        A1[1, 0], A1[1, 1] = k1, k2  # u = k1 H p + k2 H v (101)
-        e_u[1] = 1.0
-    return A0, A1, e_u
 
 
 @dataclass(frozen=True)
@@ -208,11 +188,15 @@ class ClosedLoop:
         self.offsets = np.tile(offsets, (R, 1))
         self.Hr = np.stack([self.apply(k, self.offsets) for k in range(len(graphs))])  # formation term H r
         self.sines = [(omega, phase, np.tile(a, (R, 1))) for omega, phase, a in sines]
-        deso = np.array([r.law == "deso" for r in runs])
+        self.laws = tuple(LAWS[r.law] for r in runs)
+        # per row, from each row's law: runs the DESO (and sends its estimates, cancels d̂), or (101)
+        deso = np.array([law.observer for law in self.laws])
         self.deso = col(deso)
+        self.sensed = col([law.sensed_position for law in self.laws])
+        self.compensates = col([law.compensates for law in self.laws])
         self.all_deso = bool(deso.all())
-        self.l1, self.l2, self.l3 = gains.L_s
-        K = np.array([gains.K_s if r.law == "deso" else gains.baseline_K_s for r in runs])
+        self.L_s = gains.L_s
+        K = np.array([law.gain(gains) for law in self.laws])
         self.k1, self.k2 = col(K[:, 0]), col(K[:, 1])
         self.nominal = nominal
         params = plants[0].params
@@ -252,35 +236,34 @@ class ClosedLoop:
         return np.concatenate([X[:self.n_lin, :, 1], v_non]) if self.n_lin else v_non
 
     def _network(self, t, X: np.ndarray, v: np.ndarray, seg: Segment):
-        """``(e_p, e_v, ζ)``: relative position and velocity terms of the laws, and the DESO's ζ."""
+        """``(e_p, e_v, ζ)``: what each row's law feeds back — its relative position (the relative
+        estimate under (57), the sensed ``y`` under (101)) less the formation term ``(H r)_i``, the
+        relative sum of the velocities it is sent — and the DESO's innovation (56); exact (ideal
+        network) or from the held inputs."""
         k, held = seg.mode, seg.held
         b, p0, v0 = self.b[k], self.leader.p(t), self.leader.v(t)
         p, p_hat = X[..., 0], X[..., 2]
         p_sel = p_hat if self.all_deso else np.where(self.deso, p_hat, p)
         v_sel = X[..., 3] if self.all_deso else np.where(self.deso, X[..., 3], v)
-        if held is None:  # ideal network: the exact relative states, now
+        if held is None:  # ideal network: the exact relative states, now ((101)'s y is its r(p); ζ = H (p̂ − p))
             HZ = self.apply(k, np.concatenate([p_sel, v_sel, p_hat - p], axis=-1))
             return HZ[..., :5] - self.Hr[k] - b * p0, HZ[..., 5:10] - b * v0, HZ[..., 10:]
         need = [z for z, held_part in ((p_sel, held.rx_p), (v_sel, held.rx_v), (p, held.y)) if held_part is None]
         HZ = iter(np.split(self.apply(k, np.concatenate(need, axis=-1)), len(need), axis=-1)) if need else iter(())
         dt = self.dtilde[k]
         # Σ_j a_ij (q_i − q_j) + b_i (q_i − q_0) from the received q_j, q_0, or exact
-        rx_p = held.rx_p if held.t_ref is None else held.rx_p + (t - held.t_ref) * held.rx_v  # predicted
+        rx_p = held.rx_p if held.t_ref is None else predicted(held.rx_p, held.rx_v, t - held.t_ref)
         rel_p = dt * p_sel - rx_p if held.rx_p is not None else next(HZ) - b * p0
         rel_v = dt * v_sel - held.rx_v if held.rx_v is not None else next(HZ) - b * v0
         y = held.y if held.y is not None else next(HZ) - b * p0  # measured Σ a_ij (p_i − p_j) + b_i (p_i − p_0)
-        e_p = (rel_p if self.all_deso else np.where(self.deso, rel_p, y)) - self.Hr[k]
-        return e_p, rel_v, rel_p - y
+        e_p = (rel_p if self.all_deso else np.where(self.sensed, y, rel_p)) - self.Hr[k]
+        return e_p, rel_v, innovation(rel_p, y)
 
     def _law(self, t, X: np.ndarray, v: np.ndarray, seg: Segment) -> tuple[np.ndarray, np.ndarray]:
-        """``(u, ζ)``: the commanded input of (57) with estimates, (101) with true relative states."""
+        """``(u, ζ)``: the commanded input of each row's law (57)/(101) and the DESO's innovation (56)."""
         e_p, e_v, zeta = self._network(t, X, v, seg)
-        u = self.k1 * e_p + self.k2 * e_v
-        if self.all_deso:
-            u -= X[..., 4]
-        else:
-            u -= self.deso * X[..., 4]
-        return u, zeta
+        d_hat = X[..., 4] if self.all_deso else self.compensates * X[..., 4]  # (57) cancels it, (101) does not
+        return command((self.k1, self.k2), e_p, e_v, d_hat), zeta
 
     def _disturbance(self, t, seg: Segment) -> np.ndarray:
         """``d_i(t)``: the segment's constant and step parts plus the sines, (R·N, 5) (or (J, R·N, 5))."""
@@ -325,9 +308,7 @@ class ClosedLoop:
 
     def _observer(self, X: np.ndarray, u_deso: np.ndarray, zeta: np.ndarray, dX: np.ndarray) -> None:
         """The DESO (55)–(56) into ``dX`` (components 2–4): ``x̂̇ = A x̂ + B u − L ζ``."""
-        dX[..., 2] = X[..., 3] - self.l1 * zeta
-        dX[..., 3] = X[..., 4] + u_deso - self.l2 * zeta
-        dX[..., 4] = -self.l3 * zeta
+        dX[..., 2], dX[..., 3], dX[..., 4] = observer_rates(self.L_s, X[..., 3], X[..., 4], u_deso, zeta)
         if not self.all_deso:
             # The law (101) has no observer: its rows hold their (unused) estimates constant.
             dX[..., 2:5] *= self.deso[:, :, None]

@@ -3,7 +3,7 @@
 Both impairments are a signal that is *sampled* at instants ``t_k`` (every ``1/rate`` s, snapped to
 the time grid; every step when the rate is continuous but a delay is asked), *delivered* a fixed
 lag later (latency, delay; rounded to whole steps) and *held* by the receiver until the next
-delivery. Samples in flight wait in a FIFO ring buffer over the whole fleet array.
+delivery.
 
 Sensing (``verify.sensing``)
     Every directed link ``i ← j`` of the union of the modes, and ``i ← leader`` for every follower
@@ -20,7 +20,9 @@ Communication (``verify.comms``)
     its send time and the receiver predicts its position to the present, ``p + v · (t − t_sent)``
     (the leader's ``p_0 + v_0 · age`` is then exact); velocities are used as received.
 
-Before the first delivery, every vehicle holds the sample of the initial state. The noise and the
+What happens at each instant (samples in flight, deliveries, the start-up hold: before the first
+delivery every vehicle holds the sample of the initial state) is the event model's one interpreter,
+:class:`uuvsynth.certificate.events.Interpreter`; this module supplies what it acts on. The noise and the
 loss draw from their own seeded streams, one per realisation (shared by that realisation's model ×
 law runs), so switching them on changes neither the initial state nor each other.
 """
@@ -29,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..certificate.events import SEND, SENSE, SENSED, Events, Links, Timing
+from ..certificate.events import COMMS, SENSING, Events, Interpreter, Links, predicted
 from ..graph.topology import Graph
 from ..io.scenario import CommsSettings, SensingSettings
 from .closedloop import ClosedLoop, Held
@@ -42,52 +44,9 @@ def stream(seed: int, key: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(key,)))
 
 
-class _Fifo:
-    """Ring buffer of equally shaped arrays."""
-
-    def __init__(self, capacity: int, template: tuple[np.ndarray, ...]):
-        self.slots = [np.empty((capacity,) + a.shape, dtype=a.dtype) for a in template]
-        self.head = self.tail = 0
-
-    def push(self, *arrays: np.ndarray) -> None:
-        k = self.head % len(self.slots[0])
-        for slot, a in zip(self.slots, arrays):
-            slot[k] = a
-        self.head += 1
-
-    def pop(self) -> tuple[np.ndarray, ...]:
-        k = self.tail % len(self.slots[0])
-        self.tail += 1
-        return tuple(slot[k].copy() for slot in self.slots)
-
-
-class _Signal:
-    """One held signal, sensing or comms: sampled, in flight for a fixed lag, held by the receiver.
-
-    ``held`` is what the receivers hold: before the first delivery, the first sample (start-up hold).
-    """
-
-    def __init__(self, timing: Timing):
-        self.capacity = timing.capacity
-        self.fifo: _Fifo | None = None
-        self.held: tuple[np.ndarray, ...] | None = None
-
-    def sample(self, value: tuple[np.ndarray, ...]) -> bool:
-        """Send ``value`` on its way; True for the first sample, which the receivers hold at once."""
-        first = self.fifo is None
-        if first:
-            self.fifo = _Fifo(self.capacity, value)
-            self.held = value
-        self.fifo.push(*value)
-        return first
-
-    def arrive(self) -> tuple[np.ndarray, ...]:
-        """The oldest sample in flight, due now."""
-        return self.fifo.pop()
-
-
 class Network:
-    """Held network inputs of a stacked fleet, updated at their sampling and delivery instants.
+    """Held network inputs of a stacked fleet, updated at their sampling and delivery instants: the
+    :class:`~uuvsynth.certificate.events.Medium` of the simulator (arrays over the whole fleet).
 
     Parameters
     ----------
@@ -109,8 +68,6 @@ class Network:
         self.links = Links.of(graphs, dense=graphs[0].dense)  # small fleets: NumPy products, no CSR overhead
         self.schedule = Events.of(sensing, comms, dt, n_steps)
         self.sensing, self.comms = self.schedule.sensing, self.schedule.comms
-        self._signals = {key: _Signal(timing) for key, timing in (("sensing", self.sensing), ("comms", self.comms))
-                         if timing is not None}
         self.scale = np.array([sensing.noise] * 3 + [sensing.angle_noise] * 2)
         self.noisy = bool(self.scale.any())
         self.loss, self.extrapolate, self.dt = comms.loss, comms.extrapolate, dt
@@ -121,22 +78,38 @@ class Network:
         self.sent = self.lost = 0  # packets over the follower and leader links, for the record
         self.events = self.schedule.instants  # grid indices where a held input may change
         self._sent_rows = np.arange(loop.rows)[:, None]
-        self._sent_components = np.where(loop.deso, [[2, 3]], [[0, 1]])  # (rows, 2)
+        self._sent_components = np.repeat([law.sent for law in loop.laws], loop.n, axis=0)  # (rows, 2)
+        self.queues: dict = {}
+        self.holding: dict[str, tuple] = {}  # what the receivers hold, per signal
+        self.interpreter = Interpreter(self.schedule, self, dt)
+        self._now: tuple[np.ndarray, np.ndarray] | None = None  # the fleet state and leader output at the event
 
     @property
     def active(self) -> bool:
-        return bool(self._signals)
+        return self.schedule.active
 
     @property
     def sensed(self) -> tuple[np.ndarray, ...] | None:
         """The held measurement: fleet positions, leader output and per-link noise at its sample."""
-        return self._signals["sensing"].held if "sensing" in self._signals else None
+        return self.holding.get(SENSING)
 
     @property
     def received(self) -> np.ndarray | None:
         """The last packet received on each link, (R, links, 10): ``[p, v]`` of its sender."""
-        held = self._signals["comms"].held if "comms" in self._signals else None
+        held = self.holding.get(COMMS)
         return None if held is None else held[0]
+
+    # --- what the interpreter acts on --------------------------------------------------------
+
+    def sample(self, signal: str, k: int) -> tuple[np.ndarray, ...]:
+        X, p0 = self._now
+        return self._measure(X, p0) if signal == SENSING else self._packets(X, k * self.dt, p0)
+
+    def deliver(self, signal: str, value: tuple[np.ndarray, ...], age: float, k: int) -> None:
+        self.holding[signal] = value if signal == SENSING else self._receive(*value)
+
+    def hold(self, signal: str, value: tuple[np.ndarray, ...]) -> None:
+        self.holding[signal] = value
 
     # --- sensing ---------------------------------------------------------------------------------
 
@@ -164,7 +137,7 @@ class Network:
             p_sel = np.where(loop.deso, X[:, :, 2], X[:, :, 0])
             v_sel = np.where(loop.deso, X[:, :, 3], loop.velocity(X))
             msg = np.concatenate([p_sel, v_sel], axis=1)
-        else:  # linear rows: [p̂, v̂] (components 2, 3) under (57), [p, v] (0, 1) under (101)
+        else:  # linear rows: what each row's law sends (components 2, 3 under (57), 0, 1 under (101))
             msg = X[self._sent_rows, :, self._sent_components]  # (rows, 2, 5)
         packets[:, :f] = msg.reshape(loop.R, loop.n, 10)[:, self.links.send]
         packets[:, f:, :5], packets[:, f:, 5:] = p0, loop.leader.v(t)
@@ -181,15 +154,15 @@ class Network:
         self.sent += masks.size
         self.lost += masks.size - int(np.count_nonzero(masks))
         lost = ~masks[self.realisation]
-        rx, t_rx = self._signals["comms"].held
+        rx, t_rx = self.holding[COMMS]
         packets[lost], t_sent[lost] = rx[lost], t_rx[lost]  # a lost packet: the receiver keeps the last one
         return packets, t_sent
 
     def _received_sum(self, mode: int) -> tuple[np.ndarray, np.ndarray]:
-        rx, t_sent = self._signals["comms"].held
-        if self.extrapolate:  # each packet predicted to the last event: p + v · (t_ref − t_sent)
-            rx = np.concatenate([rx[:, :, :5] + rx[:, :, 5:] * (self.t_ref - t_sent)[:, :, None], rx[:, :, 5:]],
-                                axis=2)
+        rx, t_sent = self.holding[COMMS]
+        if self.extrapolate:  # each packet predicted to the last event over its own age
+            rx = np.concatenate([predicted(rx[:, :, :5], rx[:, :, 5:], (self.t_ref - t_sent)[:, :, None]),
+                                 rx[:, :, 5:]], axis=2)
         both = self.links.gather(self.links.W[mode], rx)
         return both[:, :5], both[:, 5:]
 
@@ -197,21 +170,12 @@ class Network:
 
     def update(self, k: int, X: np.ndarray, p0: np.ndarray) -> bool:
         """Take the samples and deliveries due at grid index ``k``; True if a held input changed."""
-        changed, t = False, k * self.dt
-        for action in self.schedule.at(k):  # in the order of the event model
-            if action == SENSE:
-                changed |= self._signals["sensing"].sample(self._measure(X, p0))
-            elif action == SENSED:
-                self._signals["sensing"].held = self._signals["sensing"].arrive()
-                changed = True
-            elif action == SEND:
-                changed |= self._signals["comms"].sample(self._packets(X, t, p0))
-            else:
-                self._signals["comms"].held = self._receive(*self._signals["comms"].arrive())
-                changed = True
+        self._now = X, p0
+        changed = self.interpreter.at(k)
+        self._now = None
         if changed:
             self._cache.clear()
-            self.t_ref = t
+            self.t_ref = k * self.dt
         return changed
 
     def held(self, mode: int) -> Held | None:

@@ -8,10 +8,10 @@ start to all its instants at once (:meth:`~uuvsynth.sim.integrate.ExactLinear.ad
 exact transition as the steps, to rounding), then evaluates the right-hand side, the limit checks
 and the records at all of them (elementwise operations with a leading time axis). Without an input
 limit there is nothing to check, and the records' right-hand side waits for the recorder: it is
-evaluated for many spans at once, each instant under its own segment (:meth:`Segment.stack`). The
-per-instant and per-span Python overhead was most of the exact path's time (docs/exact-propagation.md).
-A span where an input limit binds, or whose state is not finite, is re-done step by step, which
-falls back to RK4 or reports the breakdown exactly as it always did.
+evaluated for many spans at once, each instant under its own segment (:meth:`Segment.stack`): per
+instant and per span the exact path would otherwise spend most of its time in Python's overhead
+(docs/exact-propagation.md). A span where an input limit binds, or whose state is not finite, is
+re-done step by step, which falls back to RK4 or reports the breakdown as the stepwise walk does.
 """
 
 from __future__ import annotations

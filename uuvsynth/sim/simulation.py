@@ -30,19 +30,19 @@ from ..io.resources import check_simulation
 from ..io.scenario import VerifySettings
 from ..io.yamlio import N_DOF
 from ..lmi.channel import Gains
+from ..lmi.laws import coefficients
 from .actuators import Actuators, resolve
-from .closedloop import ClosedLoop, Run, Segment, linear_parts
+from .closedloop import ClosedLoop, Run, Segment
 from .grid import EventGrid
 from .impairments import Network
 from .inputs import Disturbance, InitialState, disturbance_for, paper_disturbance
-from .integrate import EXACT_LIMIT, ROW_STEP_BUDGET, ExactLinear, StepPlan, fastest_rate, plan
+from .integrate import ROW_STEP_BUDGET, ExactLinear, StepPlan, choose, fastest_rate, splits
 from .leader import Leader
 from .models import NOMINAL, Plant
 from .records import Integration, Recorder, Series, Trajectory
 from .segments import Walker
 from .stepper import Guards, Stepper
 
-LARGE_FLEET = 100  # followers: from this many, an ideal linear fleet is propagated exactly (it pays)
 CONFIRM_FACTOR = 4  # a breakdown is re-run at a step this many times smaller before it is blamed on the plant
 
 __all__ = ["Disturbance", "InitialState", "Run", "Series", "Trajectory", "disturbance_for", "mode_signal",
@@ -53,21 +53,6 @@ def simulate(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, *, mod
              law: str = "deso", **kwargs) -> Trajectory:
     """Run one closed loop (see :func:`simulate_runs` for the parameters)."""
     return simulate_runs(topology, graphs, gains, (Run(model, law),), **kwargs)[0]
-
-
-def _prefer_exact(s: VerifySettings, loop: ClosedLoop, n: int, networked: bool) -> bool:
-    """Whether linear-only runs are propagated exactly although RK4 would be stable (``auto``).
-
-    With an impaired network the loop is LTI between events with held inputs, and events are
-    frequent: exact steps replace 4 right-hand sides each. An ideal network keeps RK4 for small
-    fleets — the paper's published metrics come from it — and is exact from ``LARGE_FLEET``
-    followers, where one eigendecomposition of H replaces many steps of many rows.
-    """
-    if loop.n_non or s.integrator != "auto":
-        return False
-    if not networked:
-        return loop.act.accel_limit is None and LARGE_FLEET <= n <= EXACT_LIMIT
-    return ExactLinear.fits(n, not s.sensing.ideal, not s.comms.ideal)
 
 
 def _finer(steps: StepPlan, failure: SimulationError, n_steps: int, rows: int) -> StepPlan:
@@ -134,7 +119,7 @@ class Scenario:
 
     @property
     def networked(self) -> bool:
-        return not (self.settings.sensing.ideal and self.settings.comms.ideal)
+        return not self.settings.ideal_network
 
     def network(self) -> Network | None:
         """A fresh network (its streams seeded anew: every attempt sees the same realisation)."""
@@ -163,6 +148,18 @@ class Scenario:
         return f"{self.stacked[i // n].label}, follower {self.topology.followers[i % n]}"
 
 
+def event_grid(topology: Topology, s: VerifySettings, disturbance: Disturbance, seed: int, every: int) -> EventGrid:
+    """The events of a run on verify's grid — mode switches, disturbance steps, the network's sampling
+    and delivery instants, records every ``every`` steps — worked out here once, for the simulation
+    and for whatever asks where a run's right-hand side may change."""
+    dt = s.dt
+    n_steps = grid_steps(s.duration, dt, "verify.duration")
+    step_at = {grid_steps(t_s, dt, "a disturbance step time") for t_s in disturbance.step_times if 0 < t_s < s.duration}
+    network = Events.of(s.sensing, s.comms, dt, n_steps)
+    return EventGrid.of(n_steps, dt, every, mode_signal(topology, n_steps, dt, seed), step_at,
+                        network.instants if network.active else None)
+
+
 def realise(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, stacked: list[Run], seeds: list[int],
             s: VerifySettings, act: Actuators, plant: Plant | None, nominal: Plant, initial: InitialState | None,
             record: bool) -> Scenario:
@@ -172,13 +169,10 @@ def realise(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, stacked
     every = max(1, int(round(s.record_dt / dt)))
     check_simulation(f"{topology.source}: verify", len(stacked) * n, n_steps // every + 2, record)
     disturbance = disturbance_for(s, n)
-    step_at = {grid_steps(t_s, dt, "a disturbance step time") for t_s in disturbance.step_times if 0 < t_s < s.duration}
-    modes = mode_signal(topology, n_steps, dt, seeds[0])
+    grid = event_grid(topology, s, disturbance, seeds[0], every)
     offsets = np.array(topology.formation, dtype=float)
     plants = [plant or Plant.uncertain(r.uncertainty, nominal.params) for r in stacked]
     loop = ClosedLoop(graphs, gains, stacked, plants, nominal, offsets, disturbance.sines, act, Leader.of(s.leader))
-    network = Events.of(s.sensing, s.comms, dt, n_steps)
-    grid = EventGrid.of(n_steps, dt, every, modes, step_at, network.instants if network.active else None)
     starts = {seed: (initial or InitialState.default(n, seed, s.start, s.leader, offsets)).p for seed in seeds}
     return Scenario(topology, graphs, gains, s, tuple(stacked), tuple(seeds),
                     np.array([seeds.index(r.seed) for r in stacked]), loop, disturbance, grid, starts)
@@ -186,16 +180,11 @@ def realise(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, stacked
 
 def _step_plans(sc: Scenario, every: int) -> tuple[StepPlan, StepPlan | None]:
     """The integration plan, and with exact propagation the RK4 plan of steps where a limit binds."""
-    s, loop, gains, act, n = sc.settings, sc.loop, sc.gains, sc.loop.act, sc.loop.n
+    loop, gains, act = sc.loop, sc.gains, sc.loop.act
     lam_max = [largest_eigenvalue(g) for g in sc.graphs]
     mu = fastest_rate(gains.L_s, gains.K_s, gains.baseline_K_s, lam_max, act.time_constant if loop.lag else None)
-    exact = not loop.n_non and not sc.networked and act.accel_limit is None and n <= EXACT_LIMIT
-    prefer = _prefer_exact(s, loop, n, sc.networked)
-    if prefer and act.accel_limit is None:
-        return StepPlan("exact", s.dt, every, mu), None
-    steps = plan(s.integrator, s.dt, every, mu, n_steps=sc.grid.n_steps, rows=loop.rows, exact=exact,
-                 where=sc.topology.source)
-    return (StepPlan("exact", s.dt, every, mu), steps) if prefer else (steps, None)
+    return choose(sc.settings, loop.n, linear_only=not loop.n_non, accel_limited=act.accel_limit is not None, mu=mu,
+                  every=every, n_steps=sc.grid.n_steps, rows=loop.rows, where=sc.topology.source)
 
 
 def _progress(progress: Callable[[float], None] | None, n_steps: int) -> Callable[[int], None]:
@@ -215,8 +204,7 @@ def _integrate(sc: Scenario, steps: StepPlan, fallback: StepPlan | None, record:
     """Integrate the whole run with ``steps``: the recorder, the error estimate and the steps taken."""
     loop, grid, dt = sc.loop, sc.grid, sc.grid.dt
     net = sc.network()
-    propagator = ExactLinear(loop, sc.graphs, [linear_parts(r.law, sc.gains.L_s, sc.gains.K_s if r.law == "deso"
-                                                            else sc.gains.baseline_K_s) for r in sc.stacked]) \
+    propagator = ExactLinear(loop, sc.graphs, [coefficients(law, sc.gains) for law in loop.laws]) \
         if steps.method == "exact" else None
     stepper = Stepper(loop, steps, fallback, propagator, sc.initial_state())
     guards, recorder = Guards(loop, dt, sc.where), Recorder(loop, sc.stacked, grid.samples.size, record, loop.act)
@@ -248,18 +236,6 @@ def _confirmed(sc: Scenario, steps: StepPlan, fallback: StepPlan | None, record:
             return (*_integrate(sc, steps, fallback, record, progress), steps)
         except SimulationError as confirmed:
             raise SimulationError(f"{confirmed} (confirmed at a step of {steps.h:.2g} s)") from None
-
-
-def _split_exact(s: VerifySettings, n: int, runs) -> list[int] | None:
-    """The linear runs, when they are propagated exactly apart from the vehicle's RK4 rows (else None).
-
-    Two stacks, one realisation each (the streams are per seed, not per row), merged in the order given.
-    """
-    linear = [k for k, r in enumerate(runs) if r.model == "linear"]
-    if 0 < len(linear) < len(runs) and s.integrator == "auto" and not (s.sensing.ideal and s.comms.ideal) \
-            and ExactLinear.fits(n, not s.sensing.ideal, not s.comms.ideal):
-        return linear
-    return None
 
 
 def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, runs, *,
@@ -315,8 +291,8 @@ def simulate_runs(topology: Topology, graphs: tuple[Graph, ...], gains: Gains, r
     s = settings or topology.verify
     options = {"settings": s, "plant": plant, "nominal": nominal, "initial": initial, "record": record,
                "actuators": actuators}
-    linear = _split_exact(s, topology.n_followers, runs)
-    if linear is not None:
+    if splits(s, topology.n_followers, [r.model for r in runs]):
+        linear = [k for k, r in enumerate(runs) if r.model == "linear"]
         out = [None] * len(runs)
         other = [k for k in range(len(runs)) if k not in linear]
         for part, share in ((linear, (0.0, 0.5)), (other, (0.5, 0.5))):

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from ..certificate.checks import Certificate, binding, certify
-from ..certificate.netcert import network_certificate
-from ..certificate.recertify import Deployed, add_network
+from ..certificate.checks import binding, certify
+from ..certificate.network import network_certificate
+from ..certificate.recertify import Deployed
+from ..certificate.verdict import Certificate, add_network
 from ..errors import InfeasibleError, SolverError
 from ..graph.spectra import Analysis, analyze, check_assumptions
 from ..io.config import DesignSettings, Topology
@@ -74,7 +75,8 @@ def design(topology: Topology, settings: DesignSettings | None = None) -> Design
         cert = certify(analysis, syn)
     except (InfeasibleError, SolverError) as exc:
         msg = str(exc) if str(exc).startswith(topology.source) else f"{topology.source}: {exc}"
-        raise type(exc)(f"{msg}; {binding(analysis)}") from None
+        hint = binding(analysis)
+        raise type(exc)(f"{msg}; {hint.text}", follow_up=hint) from None
     return Design(analysis, syn, add_network(cert, network_certificate(topology, analysis.graphs, syn.gains)))
 
 

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..certificate.periodic import Monodromy
-from ..certificate.recertify import Deployed, GainsCertificate, certify_gains
+from ..certificate.recertify import Deployed, certify_gains
+from ..certificate.verdict import Certificate, Hint
 from ..errors import ConfigError
 from ..io.config import Mode, Topology
 
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
 
 PAIRS_LIMIT = 2000  # --pairs: every pair up to this many, a seeded sample of this many beyond
 PAIRS_SEED = 0
-FLEET_LIMIT = 2000  # followers: what-if re-certifies once per link, pin and vehicle — quadratic beyond
+WHATIF_FLEET_LIMIT = 2000  # followers: what-if re-certifies once per link, pin and vehicle — quadratic beyond
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ class FailureResult:
         return (0 if self.unreachable else 1 if not self.certified else 2, self.margin, self.label)
 
 
-class _Verdict:
+class FailureVerdict:
     """N-1 verdict over the single failures: 0 when every one is certified, else 1."""
 
     singles: tuple[FailureResult, ...]
@@ -133,37 +134,38 @@ def without(top: Topology, failures) -> Topology:
                    formation=tuple(top.formation[i] for i in keep), source=f"{top.source} without {label}")
 
 
-def _margin(cert: GainsCertificate) -> float:
+def _margin(cert: Certificate) -> float:
     parts = [np.inf]
     if cert.decay_obs is not None:
         parts += [cert.decay_obs - cert.alpha_o, cert.decay_ctl - cert.alpha_c]
-    if cert.monodromy is not None:
-        parts += [-cert.monodromy.rate_obs, -cert.monodromy.rate_ctl]
+    if cert.monodromy is not None:  # an unresolved radius leaves no margin
+        parts += [-np.inf if r is None else -r for r in (cert.monodromy.rate_obs, cert.monodromy.rate_ctl)]
     return float(min(parts))
 
 
-def _from_certificate(failures, cert: GainsCertificate) -> FailureResult:
+def from_certificate(failures, cert: Certificate) -> FailureResult:
     return FailureResult(tuple(failures), cert.lambda0, cert.unreachable, cert.certified and not cert.unreachable,
                          cert.decay_obs, cert.decay_ctl, cert.monodromy, cert.reasons, _margin(cert))
 
 
-def _exact(top: Topology, deployed: Deployed, cases) -> list[FailureResult]:
+def recertified_failures(top: Topology, deployed: Deployed, cases) -> list[FailureResult]:
     certs = certify_gains(deployed, [without(top, case) for case in cases])
-    return [_from_certificate(case, cert) for case, cert in zip(cases, certs)]
+    return [from_certificate(case, cert) for case, cert in zip(cases, certs)]
 
 
-def _check_size(topology: Topology) -> None:
-    if topology.n_followers > FLEET_LIMIT:
-        raise ConfigError(f"{topology.source}: followers: what-if handles fleets of up to {FLEET_LIMIT:,} followers "
-                          f"(one re-certification per link, pin and vehicle), this one has {topology.n_followers:,}; "
-                          "`uuvsynth certify --gains` re-certifies a changed topology directly")
+def check_size(topology: Topology) -> None:
+    if topology.n_followers > WHATIF_FLEET_LIMIT:
+        raise ConfigError(f"{topology.source}: followers: what-if handles fleets of up to {WHATIF_FLEET_LIMIT:,} "
+                          "followers "
+                          f"(one re-certification per link, pin and vehicle), this one has {topology.n_followers:,}",
+                          follow_up=Hint("", "recertify"))
 
 
-def _ranked(results) -> tuple[FailureResult, ...]:
+def ranked(results) -> tuple[FailureResult, ...]:
     return tuple(sorted(results, key=lambda r: r.severity))
 
 
-def _pair_cases(topology: Topology, singles: list[Failure]) -> tuple[list[tuple[Failure, Failure]], int]:
+def pair_cases(topology: Topology, singles: list[Failure]) -> tuple[list[tuple[Failure, Failure]], int]:
     """Every pair of single failures up to ``PAIRS_LIMIT``, a seeded sample beyond; and how many there are."""
     combos = list(itertools.combinations(range(len(singles)), 2))
     total = len(combos)

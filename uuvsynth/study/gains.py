@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..certificate.recertify import Deployed, GainsCertificate, certify_analysis, certify_gains, with_network
+from ..certificate.recertify import Deployed, certify_analysis, certify_gains, with_network
+from ..certificate.verdict import Certificate, Hint
 from ..errors import ConfigError, UuvsynthError
 from ..graph.topology import assumption_message
 from ..io.config import Topology, load_topology
@@ -25,7 +26,7 @@ from ..io.yamlio import read_yaml
 from ..lmi.channel import Gains
 
 if TYPE_CHECKING:
-    from ..certificate.netcert import NetworkCertificate
+    from ..certificate.network import NetworkCertificate
     from ..graph.spectra import Analysis
     from ..io.scenario import VerifySettings
     from .design import Design
@@ -99,11 +100,8 @@ def load_gains(path: str | Path, topology: Topology) -> Deployed:
     """
     g = read_gains(path)
     if g.sha256 != topology.sha256:
-        raise ConfigError(
-            f"{path}: topology.sha256: the gains were designed for another version of the topology "
-            f"than {topology.source}; run `uuvsynth design {topology.source}` again (or `uuvsynth certify "
-            f"--gains {path} {topology.source}` to check them against it)"
-        )
+        raise ConfigError(f"{path}: topology.sha256: the gains were designed for another version of the topology "
+                          f"than {topology.source}", follow_up=Hint("", "redesign", (topology.source, str(path))))
     return g.deployed
 
 
@@ -219,7 +217,7 @@ def flown_verdict(topology: Topology, analysis: Analysis, obtained: ObtainedGain
     """The certificate of ``obtained`` gains (obtained with ``analysis``) for the scenario ``settings``:
     the network certificate computed while obtaining them when ``settings`` fly the file's own network
     (it depends on the sensing, the comms and the grid alone), else one for the network flown."""
-    from ..certificate.netcert import network_certificate
+    from ..certificate.network import network_certificate
 
     s, own = settings, topology.verify
     if obtained.network is not None and (s.sensing, s.comms, s.dt) == (own.sensing, own.comms, own.dt):
@@ -236,7 +234,7 @@ class Recertified:
     Attributes
     ----------
     file : str
-    certificate : GainsCertificate or None
+    certificate : Certificate or None
         None when ``error`` is set.
     error : UuvsynthError or None
         The file is unreadable, its assumption fails (exit 2), or its network cannot be certified.
@@ -247,7 +245,7 @@ class Recertified:
     """
 
     file: str
-    certificate: GainsCertificate | None
+    certificate: Certificate | None
     error: UuvsynthError | None = None
     warning: str | None = None
     seconds: float = 0.0
@@ -297,12 +295,12 @@ def network_with_margins(topology: Topology, analysis: Analysis, gains_path: str
     TopologyError
         The assumption fails (no gains to certify).
     """
-    from ..certificate.netcert import network_certificate, network_margins
+    from ..certificate.network import network_certificate, network_margins
     from ..graph.spectra import check_assumptions
 
     s = topology.verify
-    if s.sensing.ideal and s.comms.ideal:
-        raise ConfigError(f"{topology.source}: verify.comms: --network needs a network to certify: declare "
+    if s.ideal_network:
+        raise ConfigError(f"{topology.source}: verify.comms: the network certificate needs a network: declare "
                           "verify.sensing or verify.comms (rate, latency or delay)")
     check_assumptions(analysis)
     gains = obtain_gains(topology, gains_path).gains

@@ -1,7 +1,7 @@
 """study — design for the network: gains certified for the network ``verify`` flies (``design.for_network``).
 
 The idealised LMIs place every pole left of −α at λ₀; on a sampled, delayed acoustic network such
-gains are usually too fast and the network certificate (:mod:`uuvsynth.certificate.netcert`) rejects them. This
+gains are usually too fast and the network certificate (:mod:`uuvsynth.certificate.network`) rejects them. This
 stage searches a deterministic grid of candidates and returns the best one that is certified for
 the network.
 
@@ -32,7 +32,7 @@ Constraints
 * with actuator limits, per DOF ``k σ_u + peak |u|`` of the deterministic run (its second half)
   within ``accel_limit`` (the linear model; the presets' ``accel_limit`` is ``τ_max / M``, the
   vehicle's own bound). ``σ_u`` is exact: the periodic Lyapunov covariance of the lifted loop
-  (:func:`uuvsynth.certificate.netcert.predicted_noise`), its worst time and vehicle. The deterministic peak is
+  (:func:`uuvsynth.certificate.network.predicted_noise`), its worst time and vehicle. The deterministic peak is
   over the run's second half: the start transient (the DESO starts from zero estimates, far from
   the vehicles) saturates any design briefly and is left to verify's ``saturation_fraction``.
   ``k = sqrt(2 ln(n / EXCEED))`` with ``n`` the run's sensing samples times its followers: by the
@@ -64,8 +64,8 @@ therefore at least as good as each of its neighbours at the finest step (and as 
 The budget (``design.budget``, s) stops the search earlier; it then says so, and the result is the
 best of what was run.
 
-About 450 lines, 130 of them the docstrings that derive the search; the search is one story, read
-at once.
+The same search of the same file is not run twice: its result is kept (:mod:`uuvsynth.io.cache`) and
+reused while the topology's settings, the budget and this code are unchanged.
 """
 
 from __future__ import annotations
@@ -76,8 +76,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..certificate.recertify import Deployed, add_network, certify_analysis
+from ..certificate.recertify import Deployed, certify_analysis
+from ..certificate.verdict import add_network
 from ..errors import ConfigError, InfeasibleError, SolverError, UuvsynthError
+from ..io import cache
 from ..lmi.channel import Gains
 
 OBSERVER_POLES = tuple(0.025 * 2 ** (k / 2) for k in range(13))  # 1/s: 0.025 … 1.6, steps of √2
@@ -91,6 +93,8 @@ COARSEN = (10, 5, 4, 2)  # step multiples tried for the deterministic run
 COARSE_MAX = 0.02  # s: its largest step (RK4 where a step must be, on loops whose fastest poles are ~10 1/s)
 REFINE = (2 ** 0.25,)  # the refinement's step factors on (a, c), finer than the grid's √2
 REFINE_MOVES = 12  # moves per step at most (a search stopped by it says so: complete = False)
+SEARCH_CACHE = "for_network"  # the cache's folder of searches (uuvsynth.io.cache)
+CACHE_FOLLOWERS = 1000  # followers up to which a search's result (its analysis left out) is cached
 DOF = ("X", "Y", "Z", "M", "N")
 MOTION = ("surge", "sway", "heave", "pitch", "yaw")  # what each DOF's force or moment drives
 
@@ -155,8 +159,11 @@ class NetworkDesign:
     complete : bool
         False when the budget stopped the search.
     seconds : float
+        How long the search took (when it ran).
     reason : str or None
         When nothing is certified: the binding constraint.
+    reused : bool
+        The result of an earlier search of the same file with the same search (:mod:`uuvsynth.io.cache`).
     """
 
     analysis: object
@@ -169,6 +176,7 @@ class NetworkDesign:
     seconds: float
     budget: float
     reason: str | None = None
+    reused: bool = False
 
     @property
     def gains(self) -> Gains:
@@ -199,19 +207,13 @@ def pole_gains(a: float, c: float, lambda0: float) -> Gains:
     return Gains(np.array([3.0 * a, 3.0 * a * a, a ** 3]) / lambda0, K, K)
 
 
-def _as_certificate(g):
-    from ..certificate.checks import Certificate
-
-    return Certificate(g.certified, g.reasons, g.checks, g.monodromy, g.notes)
-
-
 def _pole_candidate(analysis, a: float, c: float) -> Candidate:
     G = pole_gains(a, c, analysis.lambda0)
     first = certify_analysis(analysis, Deployed(G, 0.0, 0.0, "for_network"))
     ao, ac = first.decay_obs or 0.0, first.decay_ctl or 0.0
     cert = certify_analysis(analysis, Deployed(G, ao, ac, "for_network")) if first.certified else first
     return Candidate("poles", {"observer_pole": a, "controller_pole": c}, G, ao, ac,
-                     "ok" if cert.certified else "not certified", certificate=_as_certificate(cert))
+                     "ok" if cert.certified else "not certified", certificate=cert)
 
 
 def _lmi_candidate(analysis, settings) -> Candidate | None:
@@ -229,16 +231,18 @@ def _lmi_candidate(analysis, settings) -> Candidate | None:
 
 
 def _coarse_dt(topology) -> float:
-    """The largest step ``k · dt ≤ COARSE_MAX`` (k in COARSEN) on which every event instant lies: sampling,
-    broadcasts, their lags, the mode switches, disturbance steps and the end of the run."""
+    """The largest step ``k · dt ≤ COARSE_MAX`` (k in COARSEN) on which every event of the run lies
+    (:func:`uuvsynth.sim.simulation.event_grid`: sampling, broadcasts, their lags, the mode switches,
+    disturbance steps) and its end."""
+    from ..sim.inputs import disturbance_for
+    from ..sim.simulation import event_grid
+
     s = topology.verify
-    times = [s.duration, *(1.0 / x.rate for x in (s.sensing, s.comms) if x.rate), s.sensing.latency, s.comms.delay]
-    times += list(topology.schedule.dwell) if topology.schedule is not None else []
-    times += [t.time for t in s.disturbance if t.kind == "step"] if isinstance(s.disturbance, tuple) else []
+    grid = event_grid(topology, s, disturbance_for(s, topology.n_followers), s.seed, 1)
+    events = np.r_[grid.updates, grid.n_steps]
     for k in COARSEN:
-        h = k * s.dt
-        if h <= COARSE_MAX and all(abs(t / h - round(t / h)) < 1e-9 for t in times):
-            return h
+        if k * s.dt <= COARSE_MAX and not np.any(events % k):
+            return k * s.dt
     return s.dt
 
 
@@ -297,7 +301,7 @@ class _Search:
 
     def screen(self, c: Candidate) -> Candidate:
         """ρ_net and the noise prediction (fractions of a second): the constraints that need no run."""
-        from ..certificate.netcert import law_radius, predicted_noise
+        from ..certificate.network import law_radius, predicted_noise
 
         if c.status != "ok":
             return c
@@ -390,21 +394,37 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
     ConfigError
         The file declares no network, or a negative budget.
     """
-    from ..certificate.netcert import network_certificate, network_margins
-    from ..certificate.netperiod import certified_period
     from ..graph.spectra import analyze, check_assumptions
 
     s = topology.verify
-    if s.sensing.ideal and s.comms.ideal:
+    if s.ideal_network:
         raise ConfigError(f"{topology.source}: design.for_network: the file declares no network (verify.sensing, "
                           "verify.comms); declare the network to design for, or drop for_network")
     budget = topology.design.budget if budget is None else budget
     if budget < 0:
-        raise ConfigError(f"{topology.source}: --budget: must be >= 0 seconds, got {budget:g}")
-    start = time.perf_counter()
+        raise ConfigError(f"{topology.source}: budget: must be >= 0 seconds, got {budget:g}")
     if analysis is None:
         analysis = analyze(topology)
         check_assumptions(analysis)
+    if topology.n_followers > CACHE_FOLLOWERS:
+        return _search(topology, analysis, budget)
+    # The search depends on the topology as read (every setting, where it was read from: its messages
+    # name it), the budget and this code: the same search of the same file is reused, not run again.
+    key = {"topology": repr(topology), "budget": budget}
+    found = cache.load(SEARCH_CACHE, key)
+    if isinstance(found, NetworkDesign):
+        return replace(found, analysis=analysis, reused=True)
+    result = _search(topology, analysis, budget)
+    cache.store(SEARCH_CACHE, key, replace(result, analysis=None))
+    return result
+
+
+def _search(topology, analysis, budget: float) -> NetworkDesign:
+    """The search itself (module docstring)."""
+    from ..certificate.network import certified_period, network_certificate, network_margins
+
+    s = topology.verify
+    start = time.perf_counter()
     period = certified_period(topology, s) * s.dt
     search = _Search(topology, analysis.graphs, CONTRACTION ** (period / s.duration), _limit(topology),
                      sigmas(topology), _quiet(topology), start, budget)
@@ -424,13 +444,13 @@ def design_for_network(topology, analysis=None, *, budget: float | None = None) 
 
 def _binding(topology, cands, rho_max: float, period: float, limit) -> str:
     """One line: the constraint that no candidate meets, the furthest any got."""
-    from ..certificate.netcert import describe
+    from ..certificate.network import describe
 
     s = topology.verify
     src, net = topology.source, describe(s.sensing, s.comms)
     rhos = [c.rho for c in cands if c.rho is not None]
     if any(c.status == "budget" for c in cands) and not any(c.e_p is not None for c in cands):
-        return f"{src}: the search's budget ran out before any candidate was run; raise design.budget (or --budget)"
+        return f"{src}: the search's budget ran out before any candidate was run; raise design.budget"
     if not any(c.status != "not certified" for c in cands):
         return f"{src}: no gains of the search pass the certificate from the numbers"
     if not rhos or min(rhos) >= 1:

@@ -13,18 +13,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..certificate.recertify import Deployed, certify_analysis, failed
+from ..certificate.recertify import Deployed, certify_analysis
+from ..certificate.verdict import failed
 from ..errors import InfeasibleError, SolverError
 from ..graph.topology import assumption_message
 from ..io.config import DesignSettings, Topology
 from .failures import (
     FailureResult,
-    _check_size,
-    _from_certificate,
-    _pair_cases,
-    _ranked,
-    _Verdict,
+    FailureVerdict,
+    check_size,
     failures_of,
+    from_certificate,
+    pair_cases,
+    ranked,
     without,
 )
 
@@ -38,7 +39,7 @@ SAME_LAMBDA0 = 1e-9
 
 
 @dataclass(frozen=True)
-class Redesign(_Verdict):
+class Redesign(FailureVerdict):
     """Every single failure (and with ``pairs`` every double one), each with gains designed for the
     degraded topology, ranked: ``exit_code`` is 0 when every single failure has a certified design
     (N-1 securable by redesign), else 1.
@@ -91,7 +92,7 @@ def _certified(case, analysis, syn: Synthesis, checks) -> FailureResult:
     s = syn.settings
     cert = certify_analysis(analysis, Deployed(syn.gains, s.alpha_o, s.alpha_c, "redesigned"))
     reasons = failed(checks) + cert.reasons
-    r = _from_certificate(case, cert)
+    r = from_certificate(case, cert)
     return replace(r, certified=r.certified and not reasons, reasons=reasons, synthesis=syn)
 
 
@@ -165,13 +166,13 @@ def what_if_redesign(topology: Topology, settings: DesignSettings | None = None,
     SolverError
         A solver failed on a design (a failure of the tool, never a verdict on the topology).
     """
-    _check_size(topology)
+    check_size(topology)
     settings = settings or topology.design
     singles = failures_of(topology)
     single_results, designs = _redesigned(topology, settings, [(f,) for f in singles])
     pair_results, total = None, 0
     if pairs:
-        cases, total = _pair_cases(topology, singles)
+        cases, total = pair_cases(topology, singles)
         results, more = _redesigned(topology, settings, cases)
-        pair_results, designs = _ranked(results), designs + more
-    return Redesign(topology, settings, _ranked(single_results), pair_results, total, designs)
+        pair_results, designs = ranked(results), designs + more
+    return Redesign(topology, settings, ranked(single_results), pair_results, total, designs)

@@ -225,12 +225,12 @@ def _client(workers: int | None, scheduler: str | None):
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise ConfigError("sweeps on several workers need Dask: pip install 'uuvsynth[sweep]' "
-                          "(or run with --workers 1)") from None
+                          "(or run on one worker, in this process)") from None
     if scheduler:
         try:
             return Client(scheduler, timeout=10)
         except OSError as exc:
-            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            raise ConfigError(f"scheduler {scheduler}: cannot connect ({exc})") from None
     import logging
 
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,

@@ -35,18 +35,28 @@ from ..certificate.recertify import Deployed
 from ..graph.topology import topology_graphs
 from ..io.config import Topology
 from ..lmi.channel import decays_at_least, interval_decay
-from .failures import Failure, FailureResult, _check_size, _exact, _pair_cases, _ranked, _Verdict, failures_of, without
+from .failures import (
+    Failure,
+    FailureResult,
+    FailureVerdict,
+    check_size,
+    failures_of,
+    pair_cases,
+    ranked,
+    recertified_failures,
+    without,
+)
 from .redesign import SAME_LAMBDA0, Redesign, what_if_redesign
 
 # Importable from here: the API of both readings, wherever each piece is defined.
-__all__ = ["EXACT_LIMIT", "SAME_LAMBDA0", "Failure", "FailureResult", "Redesign", "WhatIf", "failures_of", "what_if",
-           "what_if_redesign", "without"]
+__all__ = ["EVERY_FAILURE_LIMIT", "SAME_LAMBDA0", "Failure", "FailureResult", "Redesign", "WhatIf", "failures_of",
+           "what_if", "what_if_redesign", "without"]
 
-EXACT_LIMIT = 64  # followers: up to this many (or with a schedule) every failure is re-certified exactly
+EVERY_FAILURE_LIMIT = 64  # followers: up to this many (or with a schedule) every failure is re-certified exactly
 
 
 @dataclass(frozen=True)
-class WhatIf(_Verdict):
+class WhatIf(FailureVerdict):
     """Every single failure (and with ``pairs`` every double one) of a topology, ranked, for given
     gains: ``exit_code`` is 0 when every single failure keeps the certificate (N-1 secure), else 1."""
 
@@ -203,7 +213,7 @@ def _fast(top: Topology, deployed: Deployed, singles: list[Failure]) -> list[Fai
     d_obs, d_ctl = interval_decay(g.L_s, g.K_s, lam_min, lam_max)
     out: list[FailureResult | None] = [None] * len(singles)
     redo = [k for k in range(len(singles)) if not proven[k]]
-    for k, result in zip(redo, _exact(top, deployed, [(singles[k],) for k in redo])):
+    for k, result in zip(redo, recertified_failures(top, deployed, [(singles[k],) for k in redo])):
         out[k] = result
     for k in np.flatnonzero(proven):
         margin = min(d_obs[k] - deployed.alpha_o, d_ctl[k] - deployed.alpha_c)
@@ -224,14 +234,14 @@ def what_if(topology: Topology, deployed: Deployed, pairs: bool = False) -> What
     pairs : bool
         Also every pair of single failures, up to ``PAIRS_LIMIT`` (a seeded sample beyond).
     """
-    _check_size(topology)
+    check_size(topology)
     singles = failures_of(topology)
-    if topology.n_followers <= EXACT_LIMIT or topology.schedule is not None:
-        single_results = _exact(topology, deployed, [(f,) for f in singles])
+    if topology.n_followers <= EVERY_FAILURE_LIMIT or topology.schedule is not None:
+        single_results = recertified_failures(topology, deployed, [(f,) for f in singles])
     else:
         single_results = _fast(topology, deployed, singles)
     pair_results, total = None, 0
     if pairs:
-        cases, total = _pair_cases(topology, singles)
-        pair_results = _ranked(_exact(topology, deployed, cases))
-    return WhatIf(topology, deployed, _ranked(single_results), pair_results, total)
+        cases, total = pair_cases(topology, singles)
+        pair_results = ranked(recertified_failures(topology, deployed, cases))
+    return WhatIf(topology, deployed, ranked(single_results), pair_results, total)

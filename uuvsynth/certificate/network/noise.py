@@ -1,12 +1,13 @@
-"""certificate — the steady-state errors the sensing noise alone causes: a periodic Lyapunov prediction."""
+"""certificate.network — the steady-state errors the sensing noise alone causes: a periodic Lyapunov prediction."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..lmi.channel import Gains
-from .netmodel import DENSE_FLOW, _links, _Model
-from .netperiod import DENSE_LIFTED, _PeriodMap, _window, certified_period
+from ...lmi.channel import Gains
+from ..radius import dense_radius
+from .model import DENSE_FLOW
+from .period import DENSE_LIFTED, lifted
 
 OBSERVE_POINTS = 4  # points per event interval at which the periodic covariance is averaged
 
@@ -31,16 +32,13 @@ def predicted_noise(topology, graphs, gains: Gains, settings=None) -> dict | Non
         return None
     from scipy.linalg import solve_discrete_lyapunov
 
-    period = certified_period(topology, s)
-    window = _window(topology, s.sensing, s.comms, s.dt, period)
-    model = _Model(tuple(graphs), _links(graphs), gains, "deso", True, not s.comms.ideal,
-                   s.comms.extrapolate, noise=True)
-    op = _PeriodMap(model, window, s.dt)
+    op = lifted(topology, graphs, gains, s, "deso", noise=True)
+    model, period = op.m, op.w.steps
     if model.nz > DENSE_FLOW or op.size > DENSE_LIFTED:
         return None
     inputs = op.samples * model.noise_links
     Phi = op(np.eye(op.size), np.zeros((inputs, op.size)))
-    if np.max(np.abs(np.linalg.eigvals(Phi))) >= 1:
+    if dense_radius(Phi) >= 1:
         return None
     Gam = op(np.zeros((op.size, inputs)), np.eye(inputs))
     P = solve_discrete_lyapunov(Phi, Gam @ Gam.T)

@@ -1,4 +1,4 @@
-"""The network certificate (uuvsynth.certificate.netcert) against a brute-force simulation of the same event model.
+"""The network certificate (uuvsynth.certificate.network) against a brute-force simulation of the same event model.
 
 The reference (tests/network_reference.py, ``Brute``) is written from the documentation's description of the impairments
 (``docs/verification.md``, "The model of each impairment"), not from the module: one output
@@ -21,7 +21,7 @@ import pytest
 from scipy.linalg import expm
 
 import uuvsynth
-from uuvsynth.certificate.netcert import law_radius, network_certificate
+from uuvsynth.certificate.network import law_radius, network_certificate
 from uuvsynth.certificate.periodic import schedule_monodromy
 from uuvsynth.graph.topology import topology_graphs
 from uuvsynth.io.scenario import ActuatorSettings, CommsSettings, SensingSettings
@@ -265,7 +265,7 @@ def test_verify_header_certifies_the_network_flown(cli):
 @pytest.mark.slow
 def test_margins_are_the_last_point_of_a_certified_prefix(realistic):
     """Each margin: certified at its grid point, not at the next; "none"/"above" at the ends."""
-    from uuvsynth.certificate.netcert import MARGIN_STEP, network_margins
+    from uuvsynth.certificate.network import MARGIN_STEP, network_margins
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
@@ -308,7 +308,7 @@ def test_predicted_noise_error_matches_simulated_runs(realistic):
     simulator (what `verify --runs` stacks): the worst vehicle's sqrt(mean ‖p_i − p_0 − r_i‖²) and
     sqrt(mean ‖d̂_i‖²) in steady state. Noise only: no disturbance, leader at rest (no hold bias), exact
     start. Tolerance: four standard errors of the measured mean square, from the spread over the seeds."""
-    from uuvsynth.certificate.netcert import predicted_noise
+    from uuvsynth.certificate.network import predicted_noise
     from uuvsynth.io.scenario import StartSettings
     from uuvsynth.sim.closedloop import Run
     from uuvsynth.sim.simulation import simulate_runs
@@ -407,7 +407,7 @@ def test_mean_square_rho_matches_monte_carlo(realistic, network):
     """E‖x‖² over 2000 runs grows by ρ_ms per period, not by ρ_net² (what it would be without loss).
     Tolerance ln 1.1 as for the growth above; the sample mean of ‖x‖² over 2000 runs is good to a
     few per cent, and its 40th root to well under 1 %."""
-    from uuvsynth.certificate.netcert import mean_square_radius
+    from uuvsynth.certificate.network import mean_square_radius
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
@@ -423,7 +423,7 @@ def test_mean_square_rho_matches_monte_carlo(realistic, network):
 
 @pytest.mark.slow
 def test_mean_square_rho_tends_to_rho_net_squared_without_loss(realistic):
-    from uuvsynth.certificate.netcert import mean_square_radius
+    from uuvsynth.certificate.network import mean_square_radius
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
@@ -435,30 +435,31 @@ def test_mean_square_rho_tends_to_rho_net_squared_without_loss(realistic):
 @pytest.mark.slow
 def test_large_lifted_states_end_in_a_stated_undecided(paper):
     """Arnoldi out of budget, on the dense and on the sparse (expm_multiply) path of a large fleet:
-    "undecided" with the reason (never a hang), and the verdict is not certified."""
+    not resolved, saying so in words (never a hang, never a NaN), and the verdict is not certified."""
     top, graphs, gains = paper
     long_delay = replace(top.verify, comms=CommsSettings(delay=0.3))  # every step: 300 samples in flight
     r = law_radius(top, graphs, gains, long_delay, budget=0.0)
-    assert r.rho is None and r.method.startswith("undecided: Arnoldi") and r.stable is None
+    assert r.rho is None and r.method == "Arnoldi" and r.stable is None
+    assert r.unresolved().startswith("not resolved after ") and "budget" in r.unresolved()
     ring = uuvsynth.io.config.parse_topology(
         {"followers": 300, "edges": [[i, i % 300 + 1] for i in range(1, 301)], "leader": [1],
          "verify": {"comms": {"rate": 5, "delay": 0.2}}}, "ring300.yaml")
     t = time.perf_counter()
     cert = network_certificate(ring, topology_graphs(ring), gains, laws=("deso",), budget=1.0)
     assert time.perf_counter() - t < 30  # the budget bounds it (one period map is well under a second)
-    assert cert.deso.rho is None and "undecided" in cert.deso.method and not cert.certified
-    assert cert.reason.startswith("network certificate undecided: ")
+    assert cert.deso.rho is None and not cert.certified
+    assert cert.reason.startswith("network certificate undecided: ρ_net not resolved after ")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("network", ["sensing and comms", "comms only"])
 def test_sparse_flows_agree_with_dense(realistic, monkeypatch, network):
     """Large fleets propagate between events either per follower (sensing and comms impaired: the loop
-    is local, ``_LocalFlow``) or with the action of the sparse exponential (expm_multiply: ideal sensing
+    is local, ``LocalFlow``) or with the action of the sparse exponential (expm_multiply: ideal sensing
     couples the current positions through H). On a small fleet forced onto those paths, the dense ρ_net
     (each is accurate to ~1e-12 per step; products of ~40)."""
-    from uuvsynth.certificate import netmodel
-    from uuvsynth.certificate.netperiod import _model
+    from uuvsynth.certificate.network import model as netmodel
+    from uuvsynth.certificate.network.period import loop_model
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
@@ -468,7 +469,7 @@ def test_sparse_flows_agree_with_dense(realistic, monkeypatch, network):
     dense = [law_radius(top, graphs, gains, settings, law).rho for law in ("deso", "baseline")]
     monkeypatch.setattr(netmodel, "DENSE_FLOW", 0)
     laws = ("deso", "baseline")
-    models = [_model(graphs, gains, law, settings) for law in laws]
+    models = [loop_model(graphs, gains, law, settings) for law in laws]
     sparse = [law_radius(top, graphs, gains, settings, law, model=m).rho for law, m in zip(laws, models)]
     assert sparse == pytest.approx(dense, rel=1e-8)
     local = [m._local[0] is not None for m in models]
@@ -478,7 +479,8 @@ def test_sparse_flows_agree_with_dense(realistic, monkeypatch, network):
 def test_local_flow_is_the_exact_exponential():
     """The per-follower flow between events equals expm of the whole generator (dense, independent) on
     an irregular graph with pins, distinct degrees and timestamped packets, on both laws."""
-    from uuvsynth.certificate.netmodel import _links, _LocalFlow, _Model
+    from uuvsynth.certificate.network.model import LocalFlow, LoopModel, fleet_links
+    from uuvsynth.lmi.laws import LAWS
 
     top = uuvsynth.io.config.parse_topology(
         {"followers": 7, "edges": [[1, 2], [2, 3], [3, 1], [3, 4], [4, 5], [5, 6], [6, 7], [2, 6]], "leader": [1, 5]},
@@ -487,9 +489,9 @@ def test_local_flow_is_the_exact_exponential():
     gains = slow_gains(uuvsynth.analyze(top).lambda0)
     z = np.random.default_rng(0).standard_normal((1, 3))
     for law in ("deso", "baseline"):
-        m = _Model(tuple(graphs), _links(graphs), gains, law, True, True, extrapolate=True, noise=True)
+        m = LoopModel(tuple(graphs), fleet_links(graphs), gains, LAWS[law], True, True, extrapolate=True, noise=True)
         M = m.matrix(0)
-        flow = _LocalFlow.of(m._pieces[0], m.n, m.nx, m.nz)
+        flow = LocalFlow.of(M, m.n, m.nx)
         assert flow is not None and flow.Ah is not None
         x = np.resize(z, (m.nz, 3))
         for tau in (0.01, 0.37):
@@ -503,7 +505,7 @@ def test_random_order_schedule_is_undecided_not_an_error(realistic):
     top, graphs = realistic
     rnd = replace(top, schedule=replace(top.schedule, order="random"))
     cert = network_certificate(rnd, graphs, uuvsynth.design(top).synthesis.gains)
-    assert cert.deso.rho is None and "random-order" in cert.deso.method and not cert.certified
+    assert cert.deso.rho is None and "random-order" in cert.deso.why and not cert.certified
 
 
 @pytest.mark.parametrize("stable", [True, False])
@@ -511,7 +513,7 @@ def test_matrix_free_radius_agrees_with_dense(realistic, monkeypatch, stable):
     """The matrix-free path (ARPACK on the period map's action), forced onto the 4-follower realistic
     loop: the dense ρ_net within ARPACK's relative tolerance (ARNOLDI_TOL = 1e-6; 1e-5 allowed), on a
     stable and an unstable design, and only the stable one below 1 − ARNOLDI_MARGIN."""
-    from uuvsynth.certificate import netperiod
+    from uuvsynth.certificate.network import period as netperiod
 
     top, graphs = realistic
     gains = slow_gains(uuvsynth.analyze(top).lambda0) if stable else uuvsynth.design(top).synthesis.gains
@@ -526,11 +528,12 @@ def test_matrix_free_radius_agrees_with_dense(realistic, monkeypatch, stable):
 @pytest.mark.slow
 def test_matrix_free_radius_finds_the_leading_pair_of_a_clustered_spectrum(monkeypatch):
     """A random geometric fleet has clustered leading eigenvalues in conjugate pairs (where ARPACK asked
-    for one eigenvalue converged slowly, or to the second pair): the matrix-free ρ_net (NET_EIGS of them)
+    for one eigenvalue converged slowly, or to the second pair): the matrix-free ρ_net (the policy's cluster)
     agrees with eigvals of the same period map formed densely, to ARPACK's tolerance (ARNOLDI_TOL 1e-6)."""
     from scipy.spatial import cKDTree
 
-    from uuvsynth.certificate import netmodel, netperiod
+    from uuvsynth.certificate.network import model as netmodel
+    from uuvsynth.certificate.network import period as netperiod
 
     pts = np.random.default_rng(5).uniform(0, 1, (150, 2))
     pairs = cKDTree(pts).query_pairs(0.15, output_type="ndarray")
@@ -551,8 +554,8 @@ def test_matrix_free_radius_finds_the_leading_pair_of_a_clustered_spectrum(monke
 @pytest.mark.parametrize("size", [1, 2, 3, 4, 6])
 def test_arpack_radius_of_small_maps(size):
     """Below ARPACK's minimum dimension the map is formed; at and above it ARPACK: both give max |eig|."""
-    from uuvsynth.certificate.netperiod import NET_EIGS, _arpack
+    from uuvsynth.certificate.radius import arnoldi_radius
 
     A = np.random.default_rng(size).standard_normal((size, size))
-    rho, why = _arpack(lambda x: A @ x, size, 10.0, np.ones(size), k=NET_EIGS)
-    assert why == "" and rho == pytest.approx(np.max(np.abs(np.linalg.eigvals(A))), rel=1e-6)
+    r = arnoldi_radius(lambda x: A @ x, size, v0=np.ones(size), budget=10.0)
+    assert r.why == "" and r.rho == pytest.approx(np.max(np.abs(np.linalg.eigvals(A))), rel=1e-6)

@@ -1,4 +1,4 @@
-"""certificate — network margins: how far each declared impairment may go with ρ_net < 1."""
+"""certificate.network — network margins: how far each declared impairment may go with ρ_net < 1."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..lmi.channel import Gains
-from .netperiod import _model, law_radius
+from ...lmi.channel import Gains
+from .period import law_radius, loop_model
 
 MARGIN_STEP = 0.01  # s: grid of delays, latencies and sampling periods the margins scan (snapped to dt)
 MARGIN_MAX = 1.0  # s: largest delay, latency and sampling period scanned (rates down to 1 Hz)
@@ -66,7 +66,7 @@ def network_margins(topology, graphs, gains: Gains, settings=None) -> dict[str, 
     dt = s.dt
     points = np.unique(np.round(np.arange(0.0, MARGIN_MAX + dt / 2, MARGIN_STEP) / dt).astype(int)) * dt
 
-    model = _model(graphs, gains, "deso", s)  # the same flows for every point: only the instants change
+    model = loop_model(graphs, gains, "deso", s)  # the same flows for every point: only the instants change
 
     def ok(sensing, comms) -> bool:
         r = law_radius(topology, graphs, gains, replace(s, sensing=sensing, comms=comms), "deso", model=model)

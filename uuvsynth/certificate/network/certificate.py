@@ -1,4 +1,4 @@
-"""certificate — the network certificate: is the linear closed loop stable on the network ``verify`` flies?
+"""certificate.network — the network certificate: is the linear closed loop stable on the network ``verify`` flies?
 
 The file's ``verify.sensing`` and ``verify.comms`` turn the loop into a sampled-data, delayed one.
 Its linear model — the double integrator (49), the DESO (55)–(56) and the law (57), or the
@@ -28,12 +28,11 @@ Between two events this is an LTI system with held inputs; at an event the sampl
 period map is applied to blocks of vectors: to the identity (dense ρ by ``eigvals``) for lifted
 states up to ``DENSE_LIFTED``, to single vectors for ARPACK above it, within a time budget ``BUDGET``.
 
-The pieces, one module each: the linear model of one channel (:mod:`~uuvsynth.certificate.netmodel`),
-one hyper-period's lifted map and its radius (:mod:`~uuvsynth.certificate.netperiod`), the margins of
-each impairment (:mod:`~uuvsynth.certificate.netmargins`), the error the sensing noise causes
-(:mod:`~uuvsynth.certificate.netnoise`) and mean-square stability under packet loss
-(:mod:`~uuvsynth.certificate.netloss`). This module assembles the certificate and is where they are
-imported from.
+The pieces, one module each: the linear model of one channel (:mod:`~.model`), one hyper-period's
+lifted map and its radius (:mod:`~.period`), the margins of each impairment (:mod:`~.margins`), the
+error the sensing noise causes (:mod:`~.noise`) and mean-square stability under packet loss
+(:mod:`~.loss`). This module assembles the certificate; the package's ``__init__`` is the door the
+other stages use.
 """
 
 from __future__ import annotations
@@ -42,16 +41,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lmi.channel import Gains
-from .netloss import mean_square_radius
-from .netmargins import MARGIN_STEP, Margin, network_margins
-from .netnoise import predicted_noise
-from .netperiod import BUDGET, HYPERPERIOD_LIMIT, Radius, certified_period, law_radius
-
-# The certificate's API, wherever each piece is defined (a tuning constant is read, and patched, in its module).
-__all__ = ["HYPERPERIOD_LIMIT", "MARGIN_STEP", "NOTE_NOISE", "NOTE_SATURATION", "Margin", "NetworkCertificate",
-           "Radius", "describe", "law_radius", "mean_square_radius", "network_certificate", "network_margins",
-           "predicted_noise"]
+from ...lmi.channel import Gains
+from ..radius import Radius
+from .loss import mean_square_radius
+from .noise import predicted_noise
+from .period import BUDGET, certified_period, law_radius
 
 NOTE_NOISE = "sensing noise enters the linear loop additively: it does not change ρ_net"
 NOTE_SATURATION = "actuator saturation lies outside a linear certificate (verify checks it)"
@@ -105,7 +99,10 @@ class NetworkCertificate:
         if self.certified:
             return None
         if self.deso.rho is None:
-            return f"network certificate undecided: {self.deso.method}"
+            return f"network certificate undecided: ρ_net {self.deso.unresolved()}"
+        if self.deso.bound is not None:
+            return (f"network certificate: ρ_net ≥ {self.deso.bound:.6g} over {self.period:g} s (a verified "
+                    f"eigenpair) — the DESO loop diverges on this network ({self.network})")
         return (f"network certificate: ρ_net = {self.deso.rho:.6g} over {self.period:g} s does not meet the limit "
                 f"{self.deso.limit:.6g} — the DESO loop diverges on this network ({self.network})")
 
@@ -155,10 +152,10 @@ def network_certificate(topology, graphs, gains: Gains, settings=None, *, budget
         The hyper-period exceeds ``HYPERPERIOD_LIMIT`` steps.
     """
     s = settings or topology.verify
-    if s.sensing.ideal and s.comms.ideal:
+    if s.ideal_network:
         return None
     radii = {law: law_radius(topology, graphs, gains, s, law, budget=budget) if law in laws else
-             Radius(None, "not computed", 0) for law in ("deso", "baseline")}
+             Radius(None, why="not computed") for law in ("deso", "baseline")}
     period = certified_period(topology, s)
     stable = radii["deso"].stable  # a loop that diverges without noise or loss needs neither
     predicted = predicted_noise(topology, graphs, gains, s) if stable else None

@@ -1,0 +1,144 @@
+"""Idealised certificates: re-certifying deployed gains (in bulk and from the command line), the
+monodromy of switching schedules (certifiable or not, hints included), and a from-scratch design
+against the Riccati equations it reduces to."""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from common import ROOT, Result, best_of, child, command_seconds, random_connected, target
+
+import uuvsynth
+
+# --------------------------------------------------------------------------------------------------
+# Deployed gains: certify_gains on many topologies, and `uuvsynth certify --gains` against the
+# start-up of numpy and scipy
+# --------------------------------------------------------------------------------------------------
+
+
+@target
+def certify_gains_throughput(args) -> Result:
+    """Topologies certified per second by ``certify_gains`` in one batch, absolute."""
+    from uuvsynth.certificate.recertify import Deployed, certify_gains
+
+    count = 2000 if args.quick else 10_000
+    tops = random_connected(20, count, seed=1)
+    d = uuvsynth.design(uuvsynth.load_topology(ROOT / "configs" / "paper_fixed.yaml"))
+    dep = Deployed(d.synthesis.gains, 2.0, 0.5)
+    certify_gains(dep, tops[:100])  # warm-up
+    seconds = best_of(lambda: certify_gains(dep, tops), repeat=2)
+    rate = count / seconds
+    return Result("certify_gains_throughput", f"certify_gains on {count} random connected 20-follower topologies",
+                  "absolute", rate, "topologies/s", "≥ 1e4 /s", rate >= 1e4, f"{seconds:.2f} s")
+
+
+@target
+def certify_gains_cli(args) -> Result:
+    """The command on every shipped config against the import of numpy and scipy alone."""
+    configs = sorted(str(p) for p in (ROOT / "configs").glob("*.yaml"))
+    with tempfile.TemporaryDirectory() as tmp:
+        gains = Path(tmp) / "paper.gains.yaml"
+        uuvsynth_cli = [sys.executable, "-m", "uuvsynth"]
+        subprocess.run(uuvsynth_cli + ["design", str(ROOT / "configs" / "paper_switching.yaml"), "-o", str(gains)],
+                       check=True, capture_output=True)
+        ours = command_seconds(uuvsynth_cli + ["certify", "--gains", str(gains)] + configs)
+    floor = command_seconds([sys.executable, "-c", "import numpy, scipy"])
+    ratio = ours / floor
+    return Result("certify_gains_cli",
+                  f"`uuvsynth certify --gains` on the {len(configs)} shipped configs ({ours * 1e3:.0f} ms)",
+                  f"`python -c \"import numpy, scipy\"` ({floor * 1e3:.0f} ms)", ratio, "×", "≤ 1.5×", ratio <= 1.5)
+
+
+# --------------------------------------------------------------------------------------------------
+# Switching schedules: design + certificate (monodromy) of 200 and 2,000 followers, certifiable or
+# not, hints included
+# --------------------------------------------------------------------------------------------------
+
+
+@target
+def monodromy_2000(args) -> Result:
+    """Design and certificate of a 2-mode schedule of 2,000 followers by modal Arnoldi, absolute."""
+    top = uuvsynth.load_topology(ROOT / "examples/scale/dropout_2000.yaml")
+    t = time.perf_counter()
+    d = uuvsynth.design(top)
+    seconds = time.perf_counter() - t
+    return Result("monodromy_2000", "design + certificate (modal Arnoldi monodromy) of "
+                  "examples/scale/dropout_2000.yaml, 2 modes, 2,000 followers", "absolute (dense 6000 × 6000 expm "
+                  "per mode was the old path: 21 s at 1,000)", seconds, "s", "≤ 30 s",
+                  seconds <= 30 and d.certificate.certified)
+
+
+def _schedule(name: str, path: Path, exit_code: int, what: str) -> Result:
+    """`uuvsynth design` of a 2-mode schedule in a fresh process, against its monodromy alone."""
+    from uuvsynth.graph.spectra import analyze
+    from uuvsynth.lmi.synthesis import synthesize
+
+    with tempfile.TemporaryDirectory() as tmp:
+        seconds, gb = child([sys.executable, "-m", "uuvsynth", "design", str(path), "-o", str(Path(tmp) / "g.yaml")],
+                            exit_code)
+    top = uuvsynth.load_topology(path)
+    a = analyze(top)
+    syn = synthesize(a.lambda0, top.design, switching=True)
+    mono = best_of(lambda: uuvsynth.monodromy(a, syn.L_s, syn.K_s), 1)
+    return Result(name, f"`uuvsynth design {path.relative_to(ROOT)}` ({what}, exit {exit_code}, hints included), "
+                  f"peak {gb:.2f} GB", f"its monodromy alone in process ({mono:.1f} s)", seconds, "s",
+                  "≤ 30 s, ≤ 2 GB", seconds <= 30 and gb <= 2)
+
+
+@target
+def schedule_200_uncertifiable(args) -> Result:
+    return _schedule("schedule_200_uncertifiable", ROOT / "examples/scale/grid_dropout_200_uncertifiable.yaml", 1,
+                     "200 followers, ρ_obs ≈ 1.5, dense monodromy")
+
+
+@target
+def schedule_200_certifiable(args) -> Result:
+    return _schedule("schedule_200_certifiable", ROOT / "examples/scale/grid_dropout_200_certifiable.yaml", 0,
+                     "200 followers, dense monodromy")
+
+
+@target
+def schedule_2000_uncertifiable(args) -> Result:
+    return _schedule("schedule_2000_uncertifiable", ROOT / "examples/scale/grid_dropout_2000_uncertifiable.yaml", 1,
+                     "2,000 followers, ρ_obs ≈ 1.5, modal Arnoldi")
+
+
+@target
+def schedule_2000_certifiable(args) -> Result:
+    return _schedule("schedule_2000_certifiable", ROOT / "examples/scale/dropout_2000.yaml", 0,
+                     "2,000 followers, modal Arnoldi")
+
+
+# --------------------------------------------------------------------------------------------------
+# Design from scratch against the Riccati equations
+# --------------------------------------------------------------------------------------------------
+
+
+@target
+def design_vs_are(args) -> Result:
+    """From-scratch LMI design of the paper's set against the two Riccati equations it reduces to."""
+    import scipy.linalg as sla
+
+    from uuvsynth.lmi.channel import A_0s, A_s, B_0s, C_s
+
+    top = uuvsynth.load_topology(ROOT / "configs" / "paper_switching.yaml")
+    uuvsynth.design(top)  # warm-up: cvxpy compiles its problems once per process
+    ours = statistics.median([best_of(lambda: uuvsynth.design(top), 1) for _ in range(5)])
+    lam, s = 0.5, top.design
+
+    def are():
+        r = np.array([[1 / (2 * lam)]])
+        sla.solve_continuous_are((A_s + s.alpha_o * np.eye(3)).T, C_s.T, s.gamma * np.eye(3), r)
+        sla.solve_continuous_are(A_0s + s.alpha_c * np.eye(2), B_0s, s.gamma * np.eye(2), r)
+
+    peer = statistics.median([best_of(are, 1) for _ in range(20)])
+    return Result("design_vs_are",
+                  f"design + certificate of configs/paper_switching.yaml in process ({ours * 1e3:.0f} ms)",
+                  f"solve_continuous_are for both Riccati equations ({peer * 1e3:.2f} ms)", ours / peer, "×",
+                  "≤ 100 ms absolute", ours <= 0.1)
