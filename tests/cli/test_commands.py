@@ -48,7 +48,8 @@ def test_design_writes_the_gains_file(tmp_path, cli):
     assert GAINS_KEYS <= set(doc)
     assert doc["schema"] == "uuvsynth/gains/1"
     assert set(doc["topology"]) >= {"name", "sha256"} and doc["topology"]["name"] == "paper-switching"
-    assert doc["lambda0"] == pytest.approx(0.120615, abs=1e-6) and doc["lambda0_mode"] == "G1"
+    # λ̄ of SPEC B2: G1, a path of 4 pinned at one end, has the eigenvalues 2 − 2 cos((2k − 1)π/9)
+    assert doc["lambda0"] == pytest.approx(2 - 2 * np.cos(np.pi / 9), rel=1e-12) and doc["lambda0_mode"] == "G1"
     assert set(doc["modes"]) == {"G1", "G2", "G3", "G4"}
     comp = doc["modes"]["G2"]["components"]
     assert {"nodes": ["F3"], "pinned": False, "eigenvalues": [0.0]} in comp

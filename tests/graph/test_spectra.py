@@ -41,7 +41,8 @@ def test_example1_structure_matrices():
 
 def test_paper_switching_lambda_bar():
     a = analyze(load_topology(CONFIGS / "paper_switching.yaml"))
-    assert a.lambda0 == pytest.approx(0.120615, abs=5e-7) and a.lambda0_mode == "G1"
+    # G1, a path of 4 pinned at one end: eigenvalues 2 − 2 cos((2k − 1)π/9), the least at k = 1
+    assert a.lambda0 == pytest.approx(2 - 2 * np.cos(np.pi / 9), rel=1e-12) and a.lambda0_mode == "G1"
     assert a.assumption.name == "Assumption 3" and a.assumption.holds
     assert a.assumption.lambda_min > 0
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import cached_property
+from functools import cached_property, lru_cache
 from math import lcm
 from typing import Protocol
 
@@ -108,6 +108,7 @@ class Timing:
         return self.sample + self.lag
 
 
+@lru_cache(maxsize=64)  # a pure function of its numbers, asked once per law and certificate of a network
 def sample_period(rate: float | None, dt: float, limit: int) -> int | None:
     """Steps after which the sampling instants of ``rate`` repeat (None: not within ``limit``).
 

@@ -198,7 +198,9 @@ class _Periods:
 
         ``search``: only whether both are below the limit matters, so ρ_ctl of a large component is
         not computed once ρ_obs is not (it costs as much again), and ARPACK stops after its first
-        attempt (:func:`uuvsynth.certificate.radius.arnoldi_radius`, ``thorough=False``).
+        attempt (:func:`uuvsynth.certificate.radius.arnoldi_radius`, ``thorough=False``). Without a
+        search, once ρ_obs is refuted the verdict is decided, and every radius still to come is
+        ARPACK's first answer, unconfirmed (it can only raise a maximum that already fails).
         """
         dwell = np.asarray(dwell, dtype=float)
         limit = stability_limit(Method.MODAL_ARNOLDI)
@@ -211,12 +213,13 @@ class _Periods:
         for nodes, parts in self.modal:
             for key, (A, G) in (("obs", observer_parts(L_s)), ("ctl", controller_parts(K_s))):
                 so_far = worst(found["obs"]) if found["obs"] else None
-                if search and so_far is not None and not (so_far.rho is not None and so_far.rho < limit):
+                refuted = so_far is not None and not (so_far.rho is not None and so_far.rho < limit)
+                if search and refuted:
                     found[key].append(Radius(None, Method.MODAL_ARNOLDI, why=NOT_COMPUTED))
                     continue
                 steps = [ModalStep(parts[m], A, G, tau) for m, tau in zip(self.sequence, dwell)]
                 found[key].append(arnoldi_radius(lambda x, steps=steps: _apply(steps, x), A.shape[0] * nodes.size,
-                                                 thorough=not search, method=Method.MODAL_ARNOLDI))
+                                                 thorough=not (search or refuted), method=Method.MODAL_ARNOLDI))
         return worst(found["obs"]), worst(found["ctl"])
 
 

@@ -14,13 +14,22 @@ A map too large to form is handed to :func:`arnoldi_radius`, whose policy is the
    Perron root of a second-moment map) converges fastest so, and ARPACK keeps a complex pair
    together.
 2. Failing that, a Ritz pair verified clearly above 1 may end the test (:func:`verified_above_one`
-   states what it proves: never a certificate).
-3. Failing that, the leading eigenvalues cluster (one per near-λ_min mode of a large union component;
-   conjugate pairs of a large fleet's lifted map), and asking for one lets ARPACK settle slowly, or on a
-   member of the cluster below the top: ARPACK is asked for the ``CLUSTER_EIGS`` largest in a basis of
+   states what it proves: never a certificate) — a diverging loop is told cheaply.
+3. Failing that, ``k = 1`` again from the same start for ``ARNOLDI_RESTARTS`` restarts: a dominant
+   eigenvalue that is separated but slow (a large union component's monodromy, one eigenvalue per
+   near-λ_min mode close below it).
+4. Failing that, the leading eigenvalues cluster (conjugate pairs of nearly equal modulus, as a
+   large fleet's lifted map has them): ARPACK is asked for the ``CLUSTER_EIGS`` largest in a basis of
    ``CLUSTER_BASIS`` (or the caller's, if larger) for ``ARNOLDI_RESTARTS`` restarts.
-4. Failing that, ρ is not resolved: :class:`Radius` says after how many products, and with what
-   lower bound when one was verified — not certified.
+5. Failing that, ρ is not resolved: :class:`Radius` says after how many products — not certified.
+
+A converged eigenvalue's modulus is a lower bound on ρ, so a ``k = 1`` answer at or above the limit
+refutes at once. One below it could be a member of a cluster below the top (measured: ``k = 1`` in
+a 200-vector basis returned a 1,000-follower lifted map's second pair, 1.00855 for 1.00857), so it
+certifies only once confirmed: the ``CONFIRM_EIGS`` largest (then, failing that, the cluster of
+step 4) must converge with none above it beyond ARPACK's accuracy; then the ``k = 1`` value stands,
+else the confirming set's largest. Steps 3 and 4 and the confirmation are skipped by a search that
+only asks whether ρ is below the limit (``thorough=False``).
 
 A time budget, when given, bounds the whole and ends in "not resolved" rather than a hang.
 """
@@ -37,9 +46,10 @@ ARNOLDI_TOL = 1e-6  # relative accuracy of ρ asked of ARPACK
 ARNOLDI_MARGIN = 1e-4  # ρ by ARPACK must stay below 1 − this: a hundred times its accuracy
 ARNOLDI_BASIS = 60  # Krylov vectors of the first attempt unless the caller gives its own
 ARNOLDI_FIRST = 8  # restarts of the first attempt (k = 1) ...
-ARNOLDI_RESTARTS = 20  # ... and of the cluster's (k = CLUSTER_EIGS)
-CLUSTER_EIGS = 12  # eigenvalues the second attempt converges
-CLUSTER_BASIS = 150  # its Krylov basis at least
+ARNOLDI_RESTARTS = 20  # ... and of the thorough ones (k = 1 again, then k = CLUSTER_EIGS)
+CLUSTER_EIGS = 12  # eigenvalues the last attempt converges ...
+CLUSTER_BASIS = 150  # ... in a Krylov basis of at least this many vectors
+CONFIRM_EIGS = 4  # eigenvalues that must converge, none above a k = 1 answer, before it certifies
 
 
 class Method(str, Enum):
@@ -131,7 +141,8 @@ def arnoldi_radius(matvec, size: int, *, v0: np.ndarray | None = None, basis: in
     budget : float, optional
         Seconds the whole may take.
     thorough : bool
-        False: stop after the first attempt and the early stop (a search that only asks whether ρ < 1).
+        False: stop after the first attempt and the early stop (a search that only asks whether ρ is
+        below the limit).
     method : Method
         What the result is labelled (``MODAL_ARNOLDI`` for a schedule's modal transitions).
     """
@@ -152,17 +163,23 @@ def arnoldi_radius(matvec, size: int, *, v0: np.ndarray | None = None, basis: in
         return Radius(float(dense_radius(Phi)), Method.DENSE, size, size)
     v0 = np.random.default_rng(0).standard_normal(size) if v0 is None else v0
     spent = f"the {budget:g} s budget was spent" if budget is not None else ""
+    limit = stability_limit(method)
+    cluster = (CLUSTER_EIGS, max(basis, CLUSTER_BASIS))
     try:
         rho = _arpack(apply, size, v0, 1, basis, ARNOLDI_FIRST)
-        if rho is not None:
-            return Radius(rho, method, size, count[0])
-        found = verified_above_one(apply, size, v0)
-        if found is not None:
-            return Radius(found[0], method, size, count[0], bound=found[0], residual=found[1])
-        if thorough:
-            rho = _arpack(apply, size, v0, CLUSTER_EIGS, max(basis, CLUSTER_BASIS), ARNOLDI_RESTARTS)
-            if rho is not None:
-                return Radius(rho, method, size, count[0])
+        if rho is None:
+            found = verified_above_one(apply, size, v0)
+            if found is not None:
+                return Radius(found[0], method, size, count[0], bound=found[0], residual=found[1])
+        if rho is None and thorough:
+            rho = _arpack(apply, size, v0, 1, basis, ARNOLDI_RESTARTS)
+        if rho is not None and (rho >= limit or not thorough):
+            return Radius(rho, method, size, count[0])  # refuted by one eigenvalue (or a search's answer)
+        for k, ncv in ((CONFIRM_EIGS, basis), cluster) if thorough else ():
+            top = _arpack(apply, size, v0, k, ncv, ARNOLDI_RESTARTS)
+            if top is not None:
+                confirmed = rho is not None and top <= rho * (1 + ARNOLDI_TOL)
+                return Radius(rho if confirmed else top, method, size, count[0])
     except _Spent:
         return Radius(None, method, size, count[0], why=spent)
     return Radius(None, method, size, count[0], why="ARPACK did not converge")

@@ -194,7 +194,7 @@ def network_design_text(d: NetworkDesign, output: str | None = None) -> str:
     run = sum(x.e_p is not None for x in d.candidates)
     lines = [describe_topology(d.analysis.topology),
              f"  for_network: {len(d.candidates)} candidates, {run} run, {d.seconds:.1f} s of {d.budget:g} s"
-             + ("" if d.complete else " — budget spent: best of those run")
+             + ("" if d.complete else " — search cut short (its budget or its moves): best of those run")
              + (" — reused: the earlier search of this file, unchanged" if d.reused else ""),
              f"  chosen: {what}",
              f"  L_s = {vec(c.gains.L_s)}   (certified decay α_o = {c.alpha_o:.4g} 1/s)",
@@ -251,8 +251,8 @@ def gains_outcome(cert: Certificate, seconds: float) -> Outcome:
     rho = f", ρ_obs = {radius_text(mono.obs, '.4f')}, ρ_ctl = {radius_text(mono.ctl, '.4f')}" if mono else ""
     doc = {"lambda0": cert.lambda0,
            "decay": {"observer": cert.decay_obs, "controller": cert.decay_ctl},
-           "monodromy": None if mono is None else {"rho_obs": mono.rho_obs, "rho_ctl": mono.rho_ctl,
-                                                   "period": mono.period}}
+           "monodromy": None if mono is None else {k: v for k, v in monodromy_document(mono).items()
+                                                   if not k.startswith("rate_")}}
     if cert.network is not None:
         doc["network"] = network_document(cert.network)
     return Outcome(cert.file, cert.exit_code, cert.reasons, f"λ0 = {cert.lambda0:.6g}, {decay}{rho}"

@@ -33,8 +33,8 @@ Constraints
   within ``accel_limit`` (the linear model; the presets' ``accel_limit`` is ``τ_max / M``, the
   vehicle's own bound). ``σ_u`` is exact: the periodic Lyapunov covariance of the lifted loop
   (:func:`uuvsynth.certificate.network.predicted_noise`), its worst time and vehicle. The deterministic peak is
-  over the run's second half: the start transient (the DESO starts from zero estimates, far from
-  the vehicles) saturates any design briefly and is left to verify's ``saturation_fraction``.
+  over the run's second half: the start transient (the DESO's velocity and disturbance estimates
+  start from zero, far from the vehicles') saturates any design briefly and is left to verify's ``saturation_fraction``.
   ``k = sqrt(2 ln(n / EXCEED))`` with ``n`` the run's sensing samples times its followers: by the
   union bound over them (``P(|Z| > k) ≤ e^{−k²/2}``), a run exceeds it with probability ≤ 1 %
   (about 4.9σ for 60 s at 10 Hz and three followers). 3σ is not a peak bound: over a run of

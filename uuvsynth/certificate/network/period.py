@@ -27,7 +27,7 @@ from .model import LoopModel, fleet_links
 HYPERPERIOD_LIMIT = 200_000  # steps of verify.dt in one hyper-period (200 s at the default dt = 1 ms)
 DENSE_LIFTED = 1500  # lifted-state dimension up to which the period map is formed and eigvals used
 BUDGET = 20.0  # seconds the matrix-free radius may take before it is "not resolved"
-NET_BASIS = 150  # its Krylov basis (1,000 followers: about 1,000 period maps)
+NET_BASIS = 60  # its Krylov basis for k = 1 (the policy's cluster attempt takes 150: radius.CLUSTER_BASIS)
 FITTING_RATES = 6  # rates listed when the hyper-period is too long
 
 NICE_RATES = (0.1, 0.2, 0.25, 0.5, 1, 2, 2.5, 4, 5, 8, 10, 12.5, 20, 25, 40, 50, 100, 200, 250, 500, 1000)
