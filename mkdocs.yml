@@ -22,6 +22,7 @@ nav:
   - Method and certificate: method.md
   - Certifying for the network: network.md
   - Designing for the network: designing-for-the-network.md
+  - Any switching order: any-order.md
   - Verification and the water: verification.md
   - Exact propagation: exact-propagation.md
   - Deployed gains: deployed-gains.md

@@ -151,3 +151,70 @@ def design_vs_are(args) -> Result:
                   f"design + certificate of configs/paper_switching.yaml in process ({ours * 1e3:.0f} ms)",
                   f"solve_continuous_are for both Riccati equations ({peer * 1e3:.2f} ms)", ours / peer, "×",
                   "≤ 100 ms absolute", ours <= 0.1)
+
+
+# --------------------------------------------------------------------------------------------------
+# Every admissible order (order: any): the paper's set at growing windows, and a 10-follower 3-mode set
+# --------------------------------------------------------------------------------------------------
+
+
+def _any_order_seconds(path: Path, gains, window: float | None = None) -> tuple[float, object]:
+    """Wall time (s) of the any-order certificate of ``gains`` on the file's set (its window, or ``window``)."""
+    from dataclasses import replace
+
+    from uuvsynth.certificate.anyorder import any_order_certificate
+    from uuvsynth.graph.topology import topology_graphs
+
+    top = uuvsynth.load_topology(path)
+    sched = top.schedule if window is None else replace(top.schedule, window=window)
+    t = time.perf_counter()
+    cert = any_order_certificate(topology_graphs(top), sched, gains)
+    return time.perf_counter() - t, cert
+
+
+def _verdict(cert) -> str:
+    return "certified" if cert.certified else "refuted" if cert.refuted else "undecided"
+
+
+@target
+def any_order_paper(args) -> Result:
+    """The paper's set under every order with a 2 s window, decided for the default design (refuted)
+    and for the for_any_order design's gains (poles at −1.6 1/s at λ0: certified), absolute; the note
+    gives how the cost grows with the window (the automaton's states)."""
+    from uuvsynth.study.netdesign import pole_gains
+
+    path = ROOT / "examples" / "any_order" / "paper_any.yaml"
+    top = uuvsynth.load_topology(path)
+    default = uuvsynth.design(top).gains
+    ordered = pole_gains(1.6, 1.6, 2 - 2 * np.cos(np.pi / 9))
+    growth = []
+    for window in (1.0, 1.5, 2.0):
+        seconds, cert = _any_order_seconds(path, ordered, window)
+        growth.append(f"{window:g} s: {seconds:.1f} s, {cert.states} states, {_verdict(cert)}")
+    worst = 0.0
+    verdicts = []
+    for gains in (default, ordered):
+        seconds, cert = _any_order_seconds(path, gains, 2.0)
+        worst, verdicts = max(worst, seconds), verdicts + [_verdict(cert)]
+    met = worst <= 15.0 and verdicts == ["refuted", "certified"]
+    return Result("any_order_paper", "the paper's set, every order, window 2 s: the default design "
+                  f"{verdicts[0]}, the for_any_order gains {verdicts[1]} (the slower of the two)",
+                  "absolute", worst, "s", "≤ 15 s, both decided", met, "by window, for_any_order gains: "
+                  + "; ".join(growth))
+
+
+@target
+def any_order_fleet10(args) -> Result:
+    """A 10-follower, 3-mode set (no mode alone, and no two, reach everyone), dwells 0.5 or 1 s,
+    window 2.5 s: `uuvsynth certify` decides the default design, absolute; the note compares the
+    cost of gains that decay slowly (poles at −0.5 1/s at λ0), where the lower bound needs the beam."""
+    from uuvsynth.study.netdesign import pole_gains
+
+    path = ROOT / "examples" / "any_order" / "fleet10_three_modes.yaml"
+    seconds = command_seconds([sys.executable, "-m", "uuvsynth", "certify", str(path)], repeat=3)
+    _, default = _any_order_seconds(path, uuvsynth.design(uuvsynth.load_topology(path)).gains)
+    slow, cert = _any_order_seconds(path, pole_gains(0.5, 0.5, 2 - 2 * np.cos(np.pi / 9)))
+    return Result("any_order_fleet10", f"`uuvsynth certify` on the 10-follower 3-mode set (default design: "
+                  f"{_verdict(default)})", "absolute", seconds, "s", "≤ 60 s, decided",
+                  seconds <= 60.0 and _verdict(default) != "undecided",
+                  f"{cert.states} automaton states; poles at −0.5: {_verdict(cert)} in {slow:.1f} s")

@@ -43,7 +43,7 @@ ORDER = (  # the order of a full run and of its results file
     "whatif_200", "whatif_redesign_ring40",
     "design_rgg_100k", "design_rgg_100k_cube", "lambda_min_rgg", "lambda_min_1e6",
     "monodromy_2000", "schedule_200_uncertifiable", "schedule_200_certifiable",
-    "schedule_2000_uncertifiable", "schedule_2000_certifiable",
+    "schedule_2000_uncertifiable", "schedule_2000_certifiable", "any_order_paper", "any_order_fleet10",
     "verify_paper", "linear_1000_vs_solve_ivp", "linear_10k", "stiff_ring_100",
     "design_vs_are",
     "sweep_dask",

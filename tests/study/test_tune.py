@@ -10,7 +10,7 @@ import yaml
 
 from uuvsynth.study.sweep import evaluate
 
-from helpers import DATA, quick
+from helpers import DATA, EXAMPLES, quick
 
 
 @pytest.mark.slow
@@ -43,3 +43,16 @@ def test_tune_starts_from_the_network_design_and_filters_by_the_network_certific
     # its idealised certificate says.
     assert not lmi["certified"] and "network certificate" in lmi["reason"]
     assert doc["design"]["for_network"] and doc["search"]["best"]["for_network"]
+
+
+@pytest.mark.slow
+def test_tune_starts_from_the_any_order_design(tmp_path, cli):
+    # the file's LMI design diverges on G2, G1, G2, … (the any-order certificate refutes it); the search's does not
+    out = tmp_path / "t.json"
+    r = cli("tune", EXAMPLES / "any_order" / "paper_any_designed.yaml", "--runs", "1", "--budget", "2",
+            "--workers", "1", "-o", out)
+    assert r.exit_code == 0, r.output
+    doc = json.loads(out.read_text())
+    first, lmi = doc["search"]["candidates"]
+    assert first["for_any_order"] and first["certified"]
+    assert not lmi["certified"] and "any-order" in lmi["reason"]

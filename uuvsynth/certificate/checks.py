@@ -158,11 +158,21 @@ def dwell_hint(analysis: Analysis, syn: Synthesis, budget: float = HINT_BUDGET) 
     return f"stable common dwell times per mode: {stable}{cut}"
 
 
+def _any_order_hint(analysis: Analysis, syn: Synthesis) -> Hint:
+    """Not certified for every order: slower gains decay under more signals (design.for_any_order searches
+    them), a shorter window admits fewer; the worst signal found is the follow-up."""
+    return Hint("the gains are not certified for every signal the schedule admits: design.for_any_order searches "
+                "gains for every order, and a shorter schedule.window admits fewer signals", "worst-order",
+                (analysis.topology.source,))
+
+
 def _hints(analysis: Analysis, syn: Synthesis, checks: list[Check]) -> tuple[Hint, ...]:
     out = []
     bad = [c for c in checks if not c.passed]
     if any(c.kind.decay for c in bad):
         out.append(binding(analysis))
+    if any(c.kind is CheckKind.ANY_ORDER for c in bad):
+        out.append(_any_order_hint(analysis, syn))
     monodromy = [c for c in bad if c.kind is CheckKind.MONODROMY]
     if monodromy:
         unreached = [u for u in map(_unreached, analysis.modes) if u]

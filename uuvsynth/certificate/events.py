@@ -57,11 +57,14 @@ def grid_steps(tau: float, dt: float, what: str) -> int:
 def mode_signal(topology, n_steps: int, dt: float, seed: int) -> np.ndarray:
     """Index of the active mode for each of ``n_steps`` grid steps (SPEC B1 schedule).
 
-    Cyclic schedules repeat the sequence; random ones draw each next entry uniformly (seeded).
+    Cyclic schedules repeat the sequence; random ones draw each next entry uniformly (seeded); ``order:
+    any`` draws a random admissible signal (seeded).
     """
     sched = topology.schedule
     if sched is None:
         return np.zeros(n_steps, dtype=np.int64)
+    if sched.order == "any":
+        return _admissible_signal(topology, n_steps, dt, seed)
     lengths = np.array([grid_steps(t, dt, f"dwell of schedule entry {k}") for k, t in enumerate(sched.dwell)])
     seq = np.array(sched.sequence)
     reps = int(np.ceil(n_steps / lengths.min())) + 1  # enough entries in the worst case
@@ -72,10 +75,25 @@ def mode_signal(topology, n_steps: int, dt: float, seed: int) -> np.ndarray:
     return np.repeat(seq[entries], lengths[entries])[:n_steps]
 
 
+def _admissible_signal(topology, n_steps: int, dt: float, seed: int) -> np.ndarray:
+    """A random signal ``order: any`` admits (:func:`uuvsynth.graph.signals.walk`, seeded), on the grid."""
+    from ..graph.signals import admissible, walk
+    from ..graph.topology import topology_graphs
+
+    out, k = np.empty(n_steps, dtype=np.int64), 0
+    for mode, dwell in walk(admissible(topology_graphs(topology), topology.schedule), np.random.default_rng(seed)):
+        steps = grid_steps(dwell, dt, f"dwell {dwell:g} s of schedule.dwell")
+        out[k:k + steps] = mode
+        k += steps
+        if k >= n_steps:
+            return out
+
+
 def schedule_steps(topology, dt: float) -> int:
-    """Steps of one cycle of a cyclic schedule (1 for a fixed topology)."""
+    """Steps of one cycle of a cyclic schedule (1 for a fixed topology, and for ``order: any``: no cycle,
+    its pieces are the network certificate's, :mod:`uuvsynth.certificate.network.orders`)."""
     sched = topology.schedule
-    if sched is None:
+    if sched is None or sched.order == "any":
         return 1
     return sum(grid_steps(t, dt, f"dwell of schedule entry {k}") for k, t in enumerate(sched.dwell))
 

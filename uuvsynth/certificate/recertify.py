@@ -41,6 +41,7 @@ from ..graph.kernel import (
 from ..graph.topology import brief, topology_graphs
 from ..io.config import Topology
 from ..lmi.channel import Gains, controller_decay, interval_decay, observer_decay
+from .anyorder import any_order_certificate, witness_text
 from .network import network_certificate
 from .periodic import all_orders_bound, schedule_monodromy
 from .verdict import Certificate, Check, CheckKind, add_network, failed
@@ -152,13 +153,16 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
                                     f"max Re eig over {m.count} eigenvalues λ > 0; {where}"))
     checks.append(assumption)
     notes = [note for m in modes for note in _unpinned_notes(m)]
-    mono, sched = None, top.schedule
+    mono, any_order, sched = None, None, top.schedule
     if sched is not None:
         graphs = graphs or topology_graphs(top)
         try:
             if sched.order == "cyclic":
                 mono = schedule_monodromy(graphs, sched, g.L_s, g.K_s)
                 checks += _monodromy_checks(mono)
+            elif sched.order == "any":
+                any_order = any_order_certificate(graphs, sched, g)
+                checks += _any_order_checks(any_order)
             else:
                 b_obs, b_ctl, mm = all_orders_bound(graphs, sched, g.L_s, g.K_s)
                 for name, b in (("obs", b_obs), ("ctl", b_ctl)):
@@ -167,7 +171,8 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
                 notes.append("random-order schedule: no exact test; the all-orders bound is sufficient only, "
                              "and `uuvsynth verify` gives statistical evidence")
         except TopologyError as exc:  # too large to test: not certified, and the reason says why
-            kind = CheckKind.MONODROMY if sched.order == "cyclic" else CheckKind.ALL_ORDERS_BOUND
+            kind = {"cyclic": CheckKind.MONODROMY, "any": CheckKind.ANY_ORDER}.get(sched.order,
+                                                                               CheckKind.ALL_ORDERS_BOUND)
             checks.append(Check(kind, f"{kind.value} not computed", float("nan"), 1.0, False, str(exc)))
     reasons = failed(checks)
     lambda0, lambda0_mode, weakest, ctl = float("nan"), "", None, None
@@ -184,8 +189,22 @@ def _certificate(top: Topology, modes: list[_Mode], assumption: Check, unreachab
         monodromy=mono, lambda0=float(lambda0), lambda0_mode=lambda0_mode,
         decay_obs=None if weakest is None else -weakest.obs[0], decay_ctl=None if ctl is None else -ctl,
         binding=None if weakest is None else (weakest.name, weakest.obs[1]),
-        alpha_o=deployed.alpha_o, alpha_c=deployed.alpha_c, unreachable=unreachable,
+        alpha_o=deployed.alpha_o, alpha_c=deployed.alpha_c, unreachable=unreachable, any_order=any_order,
     )
+
+
+def _any_order_checks(ao) -> list[Check]:
+    """(57)'s two error systems over every admissible signal: certified below 0, refuted at or above."""
+    out = []
+    for key, short in (("observer", "obs"), ("tracking", "ctl")):
+        b = ao.bounds[key]
+        upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
+        value = b.lower if b.verdict == "refuted" else (math.nan if b.upper is None else b.upper)
+        detail = (f"worst growth rate over every admissible signal (window {ao.window:g} s) in [{b.lower:.4g}, "
+                  f"{upper}] 1/s — {b.verdict}; lower: {witness_text(b.witness, ao.names)}; upper: {b.method}")
+        out.append(Check(CheckKind.ANY_ORDER, f"any-order rate {short}", value, 0.0, b.verdict == "certified",
+                         detail))
+    return out
 
 
 def _monodromy_checks(mono) -> list[Check]:

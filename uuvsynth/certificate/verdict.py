@@ -15,6 +15,7 @@ from enum import Enum
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from .anyorder import AnyOrder
     from .network import NetworkCertificate
     from .periodic import Monodromy
 
@@ -30,6 +31,7 @@ class CheckKind(str, Enum):
     ASSUMPTION = "assumption"  # Assumption 2 or 3 (A7.3)
     MONODROMY = "monodromy"  # a cyclic schedule's exact test (A7.4)
     ALL_ORDERS_BOUND = "all-orders bound"  # a random-order schedule's sufficient bound (A7.5)
+    ANY_ORDER = "any-order rate"  # every admissible order: the worst growth rate's interval (A7.6)
 
     @property
     def decay(self) -> bool:
@@ -70,8 +72,9 @@ class Hint:
 
 
 def failed(checks) -> tuple[str, ...]:
-    """One line per failed check: its value against its limit, or why it was not computed."""
-    return tuple(f"{c.name}: {c.detail}" if not c.computed else
+    """One line per failed check: its value against its limit, or why it was not computed (an any-order
+    rate: its interval and the signal that attains the lower end, which a value cannot say)."""
+    return tuple(f"{c.name}: {c.detail}" if not c.computed or c.kind is CheckKind.ANY_ORDER else
                  f"{c.name}: {c.value:.6g} does not meet the limit {c.limit:.6g}" for c in checks if not c.passed)
 
 
@@ -105,6 +108,8 @@ class Certificate:
         Followers the leader does not reach (Assumption 2 or 3 fails when there are any).
     hints : tuple of Hint
         When a design is not certified: what binds and what to try.
+    any_order : AnyOrder or None
+        ``order: any``: the worst growth rate of each error system over every admissible signal.
     network : NetworkCertificate or None
         For the network the topology's ``verify:`` declares, when it was certified; its verdict is
         part of ``certified``.
@@ -126,6 +131,7 @@ class Certificate:
     unreachable: tuple[str, ...] = ()
     hints: tuple[Hint, ...] = ()
     network: NetworkCertificate | None = None
+    any_order: AnyOrder | None = None
 
     @property
     def exit_code(self) -> int:

@@ -43,6 +43,8 @@ def design(topology, output, as_json, design):
     output = output or f"{Path(topology).stem}.gains.yaml"
     if settings.for_network:
         doc, text = gainsfile.network_gains_document(d), certification.network_design_text
+    elif settings.for_any_order:
+        doc, text = gainsfile.order_gains_document(d), certification.order_design_text
     else:
         doc, text = gainsfile.gains_document(d), certification.design_text
     write_atomic(output, dumps(doc, output))
@@ -118,7 +120,8 @@ Examples:
   uuvsynth analyze configs/paper_switching.yaml --dwell-map
   uuvsynth analyze configs/paper_switching.yaml --dwell-map --dwell-range 0.05 3 --points 300 --json
   uuvsynth analyze configs/ring8.yaml --suggest 3          # links or pins that raise λ0 most
-  uuvsynth analyze examples/scale/ring10000.yaml --full-spectrum --json > spectrum.json""")
+  uuvsynth analyze examples/scale/ring10000.yaml --full-spectrum --json > spectrum.json
+  uuvsynth analyze examples/any_order/paper_any.yaml --worst-order   # the worst admissible signal, as a schedule""")
 @click.argument("topology", type=click.Path(dir_okay=False))
 @json_option()
 @click.option("--dwell-map", "with_map", is_flag=True,
@@ -134,9 +137,13 @@ Examples:
 @click.option("--network", "with_network", is_flag=True,
               help="The network certificate of the gains on the file's verify.sensing/comms, with its four margins "
                    "(largest delay and latency, smallest rates keeping ρ_net < 1).")
-@gains_option("With --network: these deployed gains (any gains file). Default: design them now.")
+@click.option("--worst-order", "worst_order", is_flag=True,
+              help="order: any: the any-order certificate of the gains and the worst admissible signal found, "
+                   "as a schedule a topology file can hold.")
+@gains_option("With --network or --worst-order: these deployed gains (any gains file). Default: design them now.")
 @guarded
-def analyze(topology, as_json, with_map, dwell_range, points, suggest_count, full, with_network, gains_path):
+def analyze(topology, as_json, with_map, dwell_range, points, suggest_count, full, with_network, worst_order,
+            gains_path):
     """Spectra of H per mode with their components, λ_min and λ̄, and the paper's assumptions.
 
     Exit 0 when the assumption holds, 2 (after printing the analysis) when it does not.
@@ -151,8 +158,9 @@ def analyze(topology, as_json, with_map, dwell_range, points, suggest_count, ful
     text = [report.analysis_text(analysis, full)]
     parts = ((with_map, lambda: _dwell_map(top, analysis, dwell_range, points)),
              (suggest_count, lambda: _suggestions(top, analysis, suggest_count)),
-             (with_network, lambda: _network(top, analysis, gains_path)))
-    for key, (asked, part) in zip(("dwell_map", "suggestions", "certificate"), parts):
+             (with_network, lambda: _network(top, analysis, gains_path)),
+             (worst_order, lambda: _worst_order(top, analysis, gains_path)))
+    for key, (asked, part) in zip(("dwell_map", "suggestions", "certificate", "any_order"), parts):
         if asked:
             doc[key], lines = part()
             text += lines
@@ -176,6 +184,9 @@ def _dwell_map(top, analysis, dwell_range, points):
     lo, hi = dwell_range
     if top.schedule is None:
         raise ConfigError(f"{top.source}: --dwell-map needs a switching set (modes with a schedule)")
+    if top.schedule.order == "any":
+        raise ConfigError(f"{top.source}: schedule.order: --dwell-map scans a cyclic sequence's common dwell; for "
+                          "every admissible order use --worst-order")
     if not 0 < lo < hi:
         raise ConfigError(f"--dwell-range: need 0 < MIN < MAX, got {lo:g} {hi:g}")
     check_assumptions(analysis)
@@ -191,6 +202,22 @@ def _suggestions(top, analysis, count: int):
 
     picks = suggest(top, count)
     return suggestions_document(picks), [suggestions_text(picks, analysis, count)]
+
+
+def _worst_order(top, analysis, gains_path):
+    """``analyze --worst-order``: the any-order certificate of the gains and the worst signal found."""
+    from ..certificate.anyorder import any_order_certificate
+    from ..graph.spectra import check_assumptions
+    from ..report.certification import any_order_document, worst_order_lines
+    from ..study.gains import obtain_gains
+
+    if top.schedule is None or top.schedule.order != "any":
+        raise ConfigError(f"{top.source}: schedule.order: --worst-order searches every admissible order: declare "
+                          "order: any with a window")
+    check_assumptions(analysis)
+    obtained = obtain_gains(top, gains_path)
+    ao = obtained.any_order or any_order_certificate(analysis.graphs, top.schedule, obtained.gains)
+    return any_order_document(ao), worst_order_lines(ao)
 
 
 def _network(top, analysis, gains_path):

@@ -65,10 +65,13 @@ DESIGN_OPTIONS = [
     click.option("--tolerance", type=float, help="Solver tolerance; the LMI margin is ten times it."),
     click.option("--for-network/--no-for-network", default=None,
                  help="Search gains certified for the file's network (verify.sensing, verify.comms)."),
-    click.option("--budget", type=float, help="Seconds the --for-network search may take (default 60)."),
+    click.option("--for-any-order/--no-for-any-order", default=None,
+                 help="Search gains certified for every order the schedule admits (schedule.order: any)."),
+    click.option("--budget", type=float, help="Seconds the --for-network or --for-any-order search may take "
+                                              "(default 60)."),
 ]
 DESIGN_NAMES = ("observer_decay", "controller_decay", "gamma", "paper_strict", "objective", "formulation", "solver",
-                "tolerance", "for_network", "budget")
+                "tolerance", "for_network", "for_any_order", "budget")
 
 
 def design_options(fn):

@@ -118,27 +118,33 @@ def verify(topology, gains_path, scenario, plots_dir, save, as_json):
 
 def _monte_carlo(top, analysis, obtained, settings, verdict, as_json: bool) -> int:
     """``verify --runs N``: N seeded realisations and their statistics."""
+    from ..certificate.anyorder import witness_cycle
     from ..report.verification import monte_carlo_text, monte_carlo_verification_document
     from ..study.montecarlo import monte_carlo
 
+    worst = obtained.any_order.worst if obtained.any_order is not None else None
+    worst = None if worst is None else witness_cycle(worst)
     with progress(f"{settings.runs} runs") as bar:
-        mc = monte_carlo(top, obtained.gains, settings, graphs=analysis.graphs, progress=bar)
+        mc = monte_carlo(top, obtained.gains, settings, graphs=analysis.graphs, progress=bar, worst=worst)
     if as_json:
-        echo_json(monte_carlo_verification_document(mc, obtained.origin, verdict.certified, verdict.network))
+        echo_json(monte_carlo_verification_document(mc, obtained.origin, verdict.certified, verdict.network,
+                                                    tuple(m.name for m in top.modes)))
     else:
-        click.echo(monte_carlo_text(mc, top, obtained.origin, verdict.certified, verdict.network))
+        click.echo(monte_carlo_text(mc, top, obtained.origin, verdict.certified, verdict.network, obtained.any_order))
     return mc.exit_code
 
 
 def _one_run(top, analysis, obtained, settings, verdict, plots_dir, save, as_json: bool) -> int:
     """``verify``: one run, with its figures and trajectories when asked."""
+    from ..certificate.anyorder import witness_cycle
     from ..io.output import write_atomic
     from ..report import verification as report
     from ..study.verification import verify as run_verify
 
+    worst = obtained.any_order.worst if obtained.any_order is not None else None
     with progress("simulating") as bar:
         v = run_verify(top, obtained.gains, settings, graphs=analysis.graphs, progress=bar,
-                       record=bool(plots_dir or save))
+                       record=bool(plots_dir or save), worst=None if worst is None else witness_cycle(worst))
     if save:
         write_atomic(save, report.trajectories_npz(v, top))
     if plots_dir:
@@ -150,9 +156,11 @@ def _one_run(top, analysis, obtained, settings, verdict, plots_dir, save, as_jso
         paths = write_plots(v, top, plots_dir, m)
         click.echo(f"wrote {len(paths)} figures to {plots_dir}", err=True)
     if as_json:
-        echo_json(report.verification_document(v, obtained.origin, verdict.certified, verdict.network))
+        echo_json(report.verification_document(v, obtained.origin, verdict.certified, verdict.network, topology=top,
+                                               any_order=obtained.any_order))
     else:
-        click.echo(report.verification_text(v, top, obtained.origin, verdict.certified, verdict.network))
+        click.echo(report.verification_text(v, top, obtained.origin, verdict.certified, verdict.network,
+                                            obtained.any_order))
     return v.exit_code
 
 

@@ -22,6 +22,7 @@ from ..errors import TopologyError
 from ..io.config import Topology
 from ..io.resources import check_dense_spectrum
 from .extremes import extreme_eigenvalues, highest
+from .signals import admissible
 from .topology import Component, Graph, assumption_message, blocks, topology_graphs, union_graph
 
 SPECTRUM_LIMIT = 2000  # followers per component: up to this many, the whole spectrum (dense eigvalsh)
@@ -125,12 +126,16 @@ class AssumptionCheck:
         positive exactly when the assumption holds.
     unreachable : tuple of str
         Followers the leader does not reach.
+    window : str or None
+        ``order: any``: why no admissible signal exists though the union reaches everyone (the window
+        is too short for any jointly connected block); None otherwise.
     """
 
     name: str
     holds: bool
     lambda_min: float
     unreachable: tuple[str, ...]
+    window: str | None = None
 
 
 @dataclass(frozen=True)
@@ -238,7 +243,13 @@ def _assumption(topology: Topology, graphs: tuple[Graph, ...], modes: tuple[Mode
     unreachable = tuple(topology.followers[i] for i in g.unreachable)
     # Smallest eigenvalue of the (union) H: the quantity Lemma 3 makes positive.
     lam = 0.0 if unreachable else (spectrum.lambda_min or 0.0)
-    return AssumptionCheck(name=name, holds=not unreachable, lambda_min=float(lam), unreachable=unreachable)
+    window = None
+    sched = topology.schedule
+    if sched is not None and sched.order == "any" and not unreachable and not admissible(graphs, sched).states:
+        window = (f"no block of at most {sched.window:g} s of the schedule's modes and dwells is jointly "
+                  "connected (or the follows rules keep apart the modes that would be)")
+    return AssumptionCheck(name=name, holds=not unreachable and window is None, lambda_min=float(lam),
+                           unreachable=unreachable, window=window)
 
 
 def analyze(topology: Topology, full_spectrum: bool = False) -> Analysis:
@@ -273,5 +284,7 @@ def check_assumptions(analysis: Analysis) -> None:
     The message names the file, the YAML path to change and the unreachable followers.
     """
     a = analysis.assumption
+    if a.window is not None:
+        raise TopologyError(f"{analysis.topology.source}: schedule.window: {a.window}; lengthen the window")
     if not a.holds:
         raise TopologyError(assumption_message(analysis.topology, a.unreachable))

@@ -45,7 +45,8 @@ class DesignSettings:
     solver: str = "CLARABEL"
     tolerance: float = 1.0e-9
     for_network: bool = False  # search gains certified for verify's network (uuvsynth.study.netdesign)
-    budget: float = 60.0  # s the for_network search may take
+    for_any_order: bool = False  # search gains certified for every admissible order (uuvsynth.study.orderdesign)
+    budget: float = 60.0  # s the for_network or for_any_order search may take
 
     @property
     def alpha_o(self) -> float:
@@ -127,6 +128,7 @@ def _design(r: Reader, node: Any) -> DesignSettings:
         solver=r.choice(d.get("solver", base.solver), "design.solver", SOLVERS, upper=True),
         tolerance=tol,
         for_network=r.boolean(d.get("for_network", base.for_network), "design.for_network"),
+        for_any_order=r.boolean(d.get("for_any_order", base.for_any_order), "design.for_any_order"),
         budget=r.number(d.get("budget", base.budget), "design.budget", minimum=0.0, strict=False),
     )
 

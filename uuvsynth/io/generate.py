@@ -33,7 +33,8 @@ import numpy as np
 
 from .yamlio import Reader
 
-ORDERS = ("cyclic", "random")  # schedule orders (the topology file's schedule.order and generated modes')
+ORDERS = ("cyclic", "random", "any")  # the topology file's schedule.order
+GENERATED_ORDERS = ("cyclic", "random")  # a generated switching set's (order: any needs a window and a file's care)
 
 GRAPHS = ("ring", "line", "grid", "star", "complete", "random-geometric", "erdos-renyi")
 _PARAMS = {"ring": (), "line": (), "star": (), "complete": (), "grid": ("rows", "cols"),
@@ -175,7 +176,7 @@ def generate(r: Reader, node: Any, n: int, index: dict[str, int], leader_start) 
     if dropout >= 1.0:
         raise r.fail("generate.modes.dropout", f"must be in [0, 1) (a probability per link and mode), got {dropout:g}")
     dwell = r.number(m["dwell"], "generate.modes.dwell", minimum=0.0)
-    order = r.choice(m.get("order", "cyclic"), "generate.modes.order", ORDERS)
+    order = r.choice(m.get("order", "cyclic"), "generate.modes.order", GENERATED_ORDERS)
     modes = []
     for k in range(count):  # each mode drops every link independently, with its own stream
         keep = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1, k))).random(i.size) >= dropout

@@ -38,27 +38,54 @@ class Mode:
 
 @dataclass(frozen=True)
 class Schedule:
-    """Switching signal σ(t): a sequence of modes with a dwell time per entry.
+    """Switching signal σ(t): a sequence of modes with a dwell time per entry, or every admissible order.
 
     Attributes
     ----------
     sequence : tuple of int
-        Indices into :attr:`Topology.modes`, in the order they are visited.
+        Indices into :attr:`Topology.modes`: the order they are visited (``cyclic``, ``random``), or the
+        modes that may be active (``any``).
     dwell : tuple of float
-        Dwell time τ_k of each sequence entry (s).
-    order : {"cyclic", "random"}
+        ``cyclic``, ``random``: the dwell τ_k of each sequence entry (s). ``any``: the dwells a mode may
+        be held, ascending — the allowed values, or the ends ``(min, max)`` of an interval
+        (``dwell_range``).
+    order : {"cyclic", "random", "any"}
         ``cyclic`` repeats the sequence (exact monodromy certificate, SPEC A7.4); ``random`` draws
-        the next entry uniformly (simulation evidence only, SPEC A7.5).
+        the next entry uniformly (simulation evidence only, SPEC A7.5); ``any`` admits every signal
+        that can be cut at switching instants into consecutive blocks no longer than ``window``, each
+        jointly connected (the paper's Assumption 3), with the dwells of ``dwell`` (SPEC A7.6).
+    window : float or None
+        ``any``: the longest block (s).
+    dwell_range : bool
+        ``any``: ``dwell`` is the interval ``[min, max]``, every dwell in it admitted.
+    follows : tuple of tuple of int, or None
+        ``any``: per mode index, the modes that may follow it (None: any other mode of ``sequence``).
     """
 
     sequence: tuple[int, ...]
     dwell: tuple[float, ...]
     order: str = "cyclic"
+    window: float | None = None
+    dwell_range: bool = False
+    follows: tuple[tuple[int, ...], ...] | None = None
 
     @property
     def period(self) -> float:
-        """Length of one cycle of the sequence (s)."""
+        """Length of one cycle of the sequence (s; cyclic and random schedules)."""
         return float(sum(self.dwell))
+
+    @property
+    def drawn(self) -> bool:
+        """Whether a simulated signal is drawn from the seed (``random``, and ``any``'s admissible signals)."""
+        return self.order in ("random", "any")
+
+    def successors(self, mode: int | None) -> tuple[int, ...]:
+        """``any``: the modes that may follow ``mode`` (None: the first mode of a signal, any of them)."""
+        if mode is None:
+            return self.sequence
+        if self.follows is not None:
+            return self.follows[mode]
+        return tuple(m for m in self.sequence if m != mode)
 
 
 def parse_followers(r: Reader, node: Any) -> tuple[str, ...]:
@@ -121,18 +148,17 @@ def _mode(r: Reader, node: Any, path: str, name: str, followers: tuple[str, ...]
 
 
 def parse_schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
-    r.mapping(node, "schedule", ("sequence", "dwell", "order"), required=("dwell",))
+    r.mapping(node, "schedule", ("sequence", "dwell", "order", "window", "follows"), required=("dwell",))
     names = [m.name for m in modes]
-    seq_node = node.get("sequence", names)
-    sequence = []
-    for k, item in enumerate(r.sequence(seq_node, "schedule.sequence", nonempty=True)):
-        if str(item) not in names:
-            import difflib
-
-            hint = difflib.get_close_matches(str(item), names, n=1)
-            did = f"; did you mean '{hint[0]}'?" if hint else ""
-            raise r.fail(f"schedule.sequence[{k}]", f"unknown mode {item!r} (modes are {', '.join(names)}){did}")
-        sequence.append(names.index(str(item)))
+    order = r.choice(node.get("order", "cyclic"), "schedule.order", ORDERS)
+    sequence = [_mode_name(r, item, f"schedule.sequence[{k}]", names)
+                for k, item in enumerate(r.sequence(node.get("sequence", names), "schedule.sequence", nonempty=True))]
+    if order == "any":
+        return _any_order(r, node, names, sequence)
+    for key in ("window", "follows"):
+        if key in node:
+            raise r.fail(f"schedule.{key}", f"'{key}' applies to order: any (every admissible order); "
+                                            f"this schedule is {order}")
     dwell_node = node["dwell"]
     if isinstance(dwell_node, list):
         if len(dwell_node) != len(sequence):
@@ -141,10 +167,67 @@ def parse_schedule(r: Reader, node: Any, modes: tuple[Mode, ...]) -> Schedule:
                 f"give one dwell time or one per sequence entry ({len(sequence)}), got {len(dwell_node)}",
             )
         dwell = tuple(r.number(v, f"schedule.dwell[{k}]", minimum=0.0) for k, v in enumerate(dwell_node))
+    elif isinstance(dwell_node, dict):
+        raise r.fail("schedule.dwell", "an interval {min, max} of dwells applies to order: any; give one dwell "
+                                       "time or one per sequence entry")
     else:
         dwell = (r.number(dwell_node, "schedule.dwell", minimum=0.0),) * len(sequence)
-    order = r.choice(node.get("order", "cyclic"), "schedule.order", ORDERS)
     return Schedule(sequence=tuple(sequence), dwell=dwell, order=order)
+
+
+def _mode_name(r: Reader, item: Any, path: str, names: list[str]) -> int:
+    """The index of a mode named in the schedule, or a one-line error with the closest name."""
+    if str(item) not in names:
+        import difflib
+
+        hint = difflib.get_close_matches(str(item), names, n=1)
+        did = f"; did you mean '{hint[0]}'?" if hint else ""
+        raise r.fail(path, f"unknown mode {item!r} (modes are {', '.join(names)}){did}")
+    return names.index(str(item))
+
+
+def _any_order(r: Reader, node: dict, names: list[str], sequence: list[int]) -> Schedule:
+    """``order: any``: the modes in play, the dwells (a value, a list of values, ``{min, max}``), the
+    window and, optionally, which mode may follow which."""
+    if len(set(sequence)) != len(sequence):
+        raise r.fail("schedule.sequence", "with order: any the sequence lists the modes that may be active, each once")
+    if len(sequence) < 2:
+        raise r.fail("schedule.sequence", "order: any needs at least two modes to switch between")
+    dwell_node, ranged = node["dwell"], isinstance(node["dwell"], dict)
+    if ranged:
+        d = r.mapping(dwell_node, "schedule.dwell", ("min", "max"), required=("min", "max"))
+        lo, hi = (r.number(d[k], f"schedule.dwell.{k}", minimum=0.0) for k in ("min", "max"))
+        if lo > hi:
+            raise r.fail("schedule.dwell", f"min ({lo:g} s) is above max ({hi:g} s); give min <= max")
+        dwell = (lo, hi)
+    elif isinstance(dwell_node, list):
+        values = [r.number(v, f"schedule.dwell[{k}]", minimum=0.0)
+                  for k, v in enumerate(r.sequence(dwell_node, "schedule.dwell", nonempty=True))]
+        dwell = tuple(sorted(set(values)))
+    else:
+        dwell = (r.number(dwell_node, "schedule.dwell", minimum=0.0),)
+    if "window" not in node:
+        raise r.fail("schedule.window", "order: any needs a window (s): the longest interval of the signal that "
+                                        "must be jointly connected (the paper's Assumption 3)")
+    window = r.number(node["window"], "schedule.window", minimum=0.0)
+    if window < dwell[0]:
+        raise r.fail("schedule.window", f"the window ({window:g} s) is shorter than the shortest dwell "
+                                        f"({dwell[0]:g} s): no block of the signal fits in it")
+    follows = None
+    if "follows" in node:
+        f = r.mapping(node["follows"], "schedule.follows", tuple(names[m] for m in sequence))
+        table = {m: tuple(m2 for m2 in sequence if m2 != m) for m in sequence}
+        for name, nxt in f.items():
+            path = f"schedule.follows.{name}"
+            after = [_mode_name(r, item, f"{path}[{k}]", names)
+                     for k, item in enumerate(r.sequence(nxt, path, nonempty=True))]
+            stray = [names[m] for m in after if m not in sequence]
+            if stray:
+                raise r.fail(path, f"mode {stray[0]} is not in schedule.sequence; list only modes in play")
+            table[names.index(name)] = tuple(dict.fromkeys(after))
+        follows = tuple(table.get(k, ()) for k in range(len(names)))
+    return Schedule(sequence=tuple(sequence), dwell=dwell, order="any", window=window, dwell_range=ranged,
+                    follows=follows)
 
 
 def _mode_from_arrays(r: Reader, path: str, name: str, i, j, w, pins, followers: tuple[str, ...]) -> Mode:

@@ -83,11 +83,24 @@ def dwell_map_document(m: DwellMap) -> dict:
 
 
 def describe_topology(top: Topology) -> str:
-    kind = "fixed topology" if top.schedule is None else (
-        f"switching set of {len(top.modes)} modes, {top.schedule.order} schedule "
-        f"{' → '.join(top.modes[k].name for k in top.schedule.sequence)}, period {top.schedule.period:g} s"
-    )
+    s = top.schedule
+    if s is None:
+        kind = "fixed topology"
+    elif s.order == "any":
+        kind = (f"switching set of {len(top.modes)} modes, every admissible order of "
+                f"{', '.join(top.modes[k].name for k in s.sequence)}: dwell {dwell_text(s)}, window {s.window:g} s"
+                + (", follows restricted" if s.follows is not None else ""))
+    else:
+        kind = (f"switching set of {len(top.modes)} modes, {s.order} schedule "
+                f"{' → '.join(top.modes[k].name for k in s.sequence)}, period {s.period:g} s")
     return f"{top.name} ({top.source}): {top.n_followers} followers, {kind}"
+
+
+def dwell_text(s) -> str:
+    """``order: any``'s dwells in words: ``0.5 s``, ``0.5 or 1 s``, ``0.3 to 0.7 s``."""
+    if s.dwell_range:
+        return f"{s.dwell[0]:g} to {s.dwell[1]:g} s"
+    return " or ".join(f"{d:g}" for d in s.dwell) + " s"
 
 
 def _mode_text(m: ModeSpectrum, full: bool) -> list[str]:
@@ -122,7 +135,8 @@ def analysis_text(analysis: Analysis, full: bool = False) -> str:
     sym = "λ_min(H)" if analysis.topology.schedule is None else "λ̄"
     lines.append(f"  {sym} = {analysis.lambda0:.6f} (mode {analysis.lambda0_mode})")
     a = analysis.assumption
-    verdict = "holds" if a.holds else f"FAILS: unreachable {brief(a.unreachable, 20)}"
+    failure = a.window or f"unreachable {brief(a.unreachable, 20)}"
+    verdict = "holds" if a.holds else f"FAILS: {failure}"
     lines.append(f"  {a.name}: {verdict} (smallest eigenvalue {a.lambda_min:.6g})")
     return "\n".join(lines)
 

@@ -44,7 +44,8 @@ FOLLOW_UPS = {"suggest": "; `uuvsynth analyze {0} --suggest 3` proposes links or
               "dwell-map": " (`uuvsynth analyze {0} --dwell-map`)",
               "redesign": "; run `uuvsynth design {0}` again (or `uuvsynth certify --gains {1} {0}` to check them "
                           "against it)",
-              "recertify": "; `uuvsynth certify --gains` re-certifies a changed topology directly"}
+              "recertify": "; `uuvsynth certify --gains` re-certifies a changed topology directly",
+              "worst-order": " (`uuvsynth analyze {0} --worst-order` prints the worst signal found as a schedule)"}
 
 
 def follow_up_text(hint) -> str:
@@ -67,7 +68,7 @@ def network_document(net: NetworkCertificate) -> dict:
         "margins": None if net.margins is None else margins_document(net.margins), "predicted": net.predicted,
         "baseline": radius_document(net.baseline),
         "notes": list(net.notes),
-    }
+    } | ({} if net.every_order is None else {"every_order": {k: bound_document(b) for k, b in net.every_order.items()}})
 
 
 def network_lines(net: NetworkCertificate) -> list[str]:
@@ -78,9 +79,15 @@ def network_lines(net: NetworkCertificate) -> list[str]:
         return f"{radius_text(r)} ({r.method.value}, {r.size} states)"
 
     verdict = "certified" if net.certified else "NOT certified"
-    lines = [f"  network ({net.network}): ρ_net = {rho(net.deso)} per {net.period:g} s — {verdict} (ρ_net < "
-             f"{net.deso.limit:g})",
-             f"  network, comparison law (101): ρ_net = {rho(net.baseline)}"]
+    if net.every_order is not None:
+        lines = [f"  network ({net.network}), every admissible order: worst growth rate, 1/s — {verdict}"]
+        lines += [bound_line(b) for b in net.every_order.values()]
+    elif net.period == 0:  # order any out of reach: the reason is ρ's
+        lines = [f"  network ({net.network}), every admissible order: {net.deso.why} — {verdict}"]
+    else:
+        lines = [f"  network ({net.network}): ρ_net = {rho(net.deso)} per {net.period:g} s — {verdict} (ρ_net < "
+                 f"{net.deso.limit:g})",
+                 f"  network, comparison law (101): ρ_net = {rho(net.baseline)}"]
     ms = net.mean_square_rho
     if net.loss:
         lines.append(f"  network, mean-square ρ under {100 * net.loss:g} % packet loss: " + (
@@ -115,6 +122,62 @@ def margin_line(name: str, m) -> str:
 def margins_document(margins) -> dict:
     """``certificate.network.margins``: a number, ``"none"`` or ``"> max"`` (``"< min"`` for rates) each."""
     return {name: (m.value if m.value is not None and not m.above else m.label) for name, m in margins.items()}
+
+
+def any_order_document(ao) -> dict:
+    """``certificate.any_order``: per error system the interval [lower, upper] (1/s) on the worst growth
+    rate over every admissible signal, its verdict, and the worst signal found as a cyclic schedule."""
+    return {"window": ao.window, "states": ao.states, "certified": ao.certified,
+            "systems": {k: bound_document(b) for k, b in ao.bounds.items()}}
+
+
+def bound_document(b) -> dict:
+    """One system's any-order bound: lower, upper (null: not proven), verdict, how, and the worst signal
+    found as a cyclic schedule."""
+    from ..certificate.anyorder import witness_schedule
+
+    w = b.witness
+    return {"lower": b.lower, "upper": b.upper, "verdict": b.verdict, "method": b.method, "seconds": b.seconds,
+            "worst_signal": None if w is None else {"schedule": witness_schedule(w, b.names), "rho": w.rho,
+                                                    "period": w.period}}
+
+
+def any_order_lines(ao) -> list[str]:
+    """Text of the any-order certificate: one line per error system."""
+    from ..certificate.anyorder import SYSTEMS
+
+    lines = [f"  every order (window {ao.window:g} s; {ao.states} automaton states): worst growth rate over every "
+             "admissible signal, 1/s"]
+    for key, what in SYSTEMS:
+        b = ao.bounds.get(key)
+        if b is not None:
+            lines.append(bound_line(b, what, ao.names))
+    return lines
+
+
+def bound_line(b, what: str | None = None, names=()) -> str:
+    """One error system's any-order bound: ``[lower, upper] — verdict (upper: how); worst signal found: …``."""
+    from ..certificate.anyorder import witness_text
+
+    upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
+    names = names or b.names
+    return (f"    {what or b.system}: [{b.lower:.4g}, {upper}] — {b.verdict} (upper: {b.method}); "
+            f"worst signal found: {witness_text(b.witness, names)}")
+
+
+def worst_order_lines(ao) -> list[str]:
+    """``analyze --worst-order``: the certificate's lines, then the worst signal as a ``schedule:`` to paste."""
+    from ..certificate.anyorder import witness_schedule
+
+    w = ao.worst
+    if w is None:
+        return any_order_lines(ao) + ["  no periodic admissible signal was tried"]
+    s = witness_schedule(w, ao.names)
+    sequence, dwell = ", ".join(s["sequence"]), ", ".join(f"{d:g}" for d in s["dwell"])
+    return any_order_lines(ao) + [
+        f"  worst signal found: ρ = {w.rho:.6g} per {w.period:g} s (rate {w.rate:.4g} 1/s); as a schedule, for "
+        "`uuvsynth certify` to check:",
+        f"    schedule: {{sequence: [{sequence}], dwell: [{dwell}], order: cyclic}}"]
 
 
 def monodromy_document(mono) -> dict:
@@ -152,6 +215,8 @@ def certificate_document(cert: Certificate) -> dict:
     }
     if cert.network is not None:  # files without a network section: the document is unchanged
         doc["network"] = network_document(cert.network)
+    if cert.any_order is not None:
+        doc["any_order"] = any_order_document(cert.any_order)
     return doc
 
 
@@ -171,6 +236,8 @@ def design_text(d: Design, output: str | None = None) -> str:
             lines.append(f"  {'ok  ' if c.passed else 'FAIL'} {c.name}: max Re eig = {c.value:.5g} (limit {c.limit:g})")
     if cert.monodromy is not None:
         lines.append(f"  {monodromy_text(cert.monodromy)}")
+    if cert.any_order is not None:
+        lines += any_order_lines(cert.any_order)
     if cert.network is not None:
         lines += network_lines(cert.network)
     lines += [f"  note: {n}" for n in cert.notes]
@@ -211,6 +278,35 @@ def network_design_text(d: NetworkDesign, output: str | None = None) -> str:
     return "\n".join(lines)
 
 
+def order_design_text(d, output: str | None = None) -> str:
+    """``design`` with ``design.for_any_order``: the chosen gains, their any-order bounds and the search."""
+    lines = [describe_topology(d.analysis.topology),
+             f"  for_any_order: {len(d.candidates)} candidate gains, {d.seconds:.1f} s of {d.budget:g} s"
+             + ("" if d.complete else " — search cut short by its budget: best of those bounded")]
+    for c, sym, what in ((d.observer, "L_s", "estimation error (59)"), (d.controller, "K_s", "tracking error (61)")):
+        lines.append(f"  {c.part} ({candidate_family(c)}): {sym} = {vec(c.gain)}   ({what}: worst rate over every "
+                     f"admissible signal in [{c.lower:.4g}, {c.upper:.4g}] 1/s)")
+    cert = d.certificate
+    if cert.any_order is not None:
+        lines += any_order_lines(cert.any_order)
+    if cert.network is not None:
+        lines += network_lines(cert.network)
+    lines += [f"  note: {n}" for n in cert.notes]
+    lines += [f"  not certified: {r}" for r in cert.reasons]
+    lines += [f"  hint: {hint_text(h)}" for h in cert.hints]
+    lines.append(("CERTIFIED" if cert.certified else "NOT CERTIFIED")
+                 + (f" — gains written to {output}" if output else ""))
+    return "\n".join(lines)
+
+
+def candidate_family(c) -> str:
+    """A gain of a search in words: ``triple pole at −0.5 1/s at λ0`` or ``LMIs, α_o = 2, α_c = 0.5, γ = 1``."""
+    if c.family == "poles":
+        (key, pole), = c.params.items()
+        return f"{'triple' if key == 'observer_pole' else 'double'} pole at −{pole:g} 1/s at λ0"
+    return "LMIs, " + ", ".join(f"{k} = {v:g}" for k, v in c.params.items())
+
+
 @dataclass(frozen=True)
 class Outcome:
     """What happened to one file: its exit code (SPEC B3), why, and what a line and JSON show."""
@@ -227,11 +323,23 @@ class Outcome:
         return self.exit_code == 0
 
 
+def _any_order_summary(ao) -> str:
+    """``  every order: obs [0.1647, 0.1747], ctl [-0.4092, -0.3842] 1/s``."""
+    if ao is None:
+        return ""
+    parts = [f"{short} [{ao.bounds[k].lower:.4g}, {'—' if ao.bounds[k].upper is None else f'{ao.bounds[k].upper:.4g}'}]"
+             for k, short in (("observer", "obs"), ("tracking", "ctl"))]
+    return f"  every order: {', '.join(parts)} 1/s"
+
+
 def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
     """``certify TOPOLOGY``: the design's verdict."""
     mono, net = d.certificate.monodromy, d.certificate.network
     rho = f"  ρ_obs = {radius_text(mono.obs, '.4f')}  ρ_ctl = {radius_text(mono.ctl, '.4f')}" if mono else ""
+    rho += _any_order_summary(d.certificate.any_order)
     doc = {} if net is None else {"network": network_document(net)}
+    if d.certificate.any_order is not None:
+        doc["any_order"] = any_order_document(d.certificate.any_order)
     return Outcome(file, d.exit_code, d.certificate.reasons, f"λ0 = {d.analysis.lambda0:.6f}{rho}{_net_summary(net)}",
                    doc, seconds=seconds)
 
@@ -239,6 +347,12 @@ def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
 def _net_summary(net: NetworkCertificate | None) -> str:
     if net is None:
         return ""
+    if net.every_order is not None:
+        b = net.every_order["deso"]
+        upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
+        return f"  network, every order: [{b.lower:.4g}, {upper}] 1/s {b.verdict}"
+    if net.period == 0:
+        return "  network, every order: out of reach"
     rho = "undecided" if net.deso.rho is None else radius_text(net.deso, ".4f")
     return f"  ρ_net = {rho} per {net.period:g} s"
 
@@ -249,12 +363,15 @@ def gains_outcome(cert: Certificate, seconds: float) -> Outcome:
     decay = (f"decay obs {fmt(cert.decay_obs, 4)} (≥ {cert.alpha_o:g}), ctl {fmt(cert.decay_ctl, 4)} "
              f"(≥ {cert.alpha_c:g}) 1/s")
     rho = f", ρ_obs = {radius_text(mono.obs, '.4f')}, ρ_ctl = {radius_text(mono.ctl, '.4f')}" if mono else ""
+    rho += _any_order_summary(cert.any_order).replace("  every order", ", every order")
     doc = {"lambda0": cert.lambda0,
            "decay": {"observer": cert.decay_obs, "controller": cert.decay_ctl},
            "monodromy": None if mono is None else {k: v for k, v in monodromy_document(mono).items()
                                                    if not k.startswith("rate_")}}
     if cert.network is not None:
         doc["network"] = network_document(cert.network)
+    if cert.any_order is not None:
+        doc["any_order"] = any_order_document(cert.any_order)
     return Outcome(cert.file, cert.exit_code, cert.reasons, f"λ0 = {cert.lambda0:.6g}, {decay}{rho}"
                    f"{_net_summary(cert.network)}", doc, seconds)
 

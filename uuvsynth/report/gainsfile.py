@@ -1,4 +1,5 @@
-"""report — the gains file (SPEC B4): what ``design``, ``design.for_network`` and ``tune`` write.
+"""report — the gains file (SPEC B4): what ``design`` (with ``for_network``,
+``for_any_order``) and ``tune`` write.
 
 Every gains file has one head (schema, topology, λ0, modes), the gains with the design settings,
 and the certificate; the network-aware search adds its candidates. Reading a gains file back is
@@ -20,6 +21,7 @@ if TYPE_CHECKING:
     from ..lmi.synthesis import LmiResult
     from ..study.design import Design
     from ..study.netdesign import Candidate, NetworkDesign
+    from ..study.orderdesign import OrderDesign
 
 
 def _lmi_document(r: LmiResult) -> dict:
@@ -58,6 +60,33 @@ def gains_document(d: Design) -> dict:
             "solve_time_s": obs.solve_time_s + ctl.solve_time_s,
             "observer": _lmi_document(obs), "controller": _lmi_document(ctl),
         },
+        "versions": versions(),
+    })
+
+
+def order_candidate_document(c) -> dict:
+    """One gain of the any-order search, as the gains file records it."""
+    return {"part": c.part, "family": c.family, **c.params, "gain": c.gain, "lower": c.lower, "upper": c.upper,
+            "status": c.status}
+
+
+def order_gains_document(d: OrderDesign) -> dict:
+    """The gains file of ``design.for_any_order`` (same schema as ``design``'s): the chosen gains with the
+    decay rates they achieve at every eigenvalue, the certificate and the search."""
+    dep, s = d.deployed(), d.analysis.topology.design
+    G = dep.gains
+    return plain({
+        **_gains_head(d.analysis),
+        "design": {"for_any_order": True, "observer_family": d.observer.family, "controller_family":
+                   d.controller.family, "alpha_o": dep.alpha_o, "alpha_c": dep.alpha_c,
+                   "objective": "least proven worst-case growth rate over every admissible signal",
+                   "solver": s.solver, "tolerance": s.tolerance},
+        "observer": {"L_s": G.L_s, "L": lift(G.L_s[:, None])},
+        "controller": {"K_s": G.K_s, "K": lift(G.K_s[None, :])},
+        "baseline": {"equation": "(101)/(102)", "K_s": G.baseline_K_s, "K": lift(G.baseline_K_s[None, :])},
+        "certificate": certificate_document(d.certificate),
+        "search": {"budget_s": d.budget, "seconds": d.seconds, "complete": d.complete,
+                   "candidates": [order_candidate_document(c) for c in d.candidates]},
         "versions": versions(),
     })
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..io.output import fmt, plain
 from ..study.sweep import RESULT_COLUMNS, SweepResult
-from .gainsfile import gains_document, network_gains_document
+from .gainsfile import gains_document, network_gains_document, order_gains_document
 
 
 def _cell(value) -> str:
@@ -94,9 +94,11 @@ def write_heatmap(result: SweepResult, path: str | Path) -> Path:
 
 
 def _candidate(c) -> dict:
-    return {"for_network": c.for_network, "observer_decay": None if c.for_network else c.observer_decay,
-            "controller_decay": None if c.for_network else c.controller_decay,
-            "gamma": None if c.for_network else c.gamma, "certified": c.row.get("certified"),
+    search = c.for_network or c.for_any_order  # a search's gains: no decay rates of their own
+    return {"for_network": c.for_network, "for_any_order": c.for_any_order,
+            "observer_decay": None if search else c.observer_decay,
+            "controller_decay": None if search else c.controller_decay,
+            "gamma": None if search else c.gamma, "certified": c.row.get("certified"),
             "e_p_p95": c.row.get("e_p_p95"), "e_p_median": c.row.get("e_p_median"),
             "pass_rate": c.row.get("pass_rate"), "peak_force": c.row.get("peak_force"), "reason": c.row.get("reason")}
 
@@ -119,7 +121,8 @@ def tuning_text(t, source: str) -> str:
         rate = c.row.get("pass_rate")
         mark = "  ← best" if c is t.best else ("  frontier" if id(c) in front else "")
         lmi = f"{fmt(c.observer_decay, 3):>8s}{fmt(c.controller_decay, 3):>8s}{fmt(c.gamma, 3):>8s}"
-        lines.append(f"  {'for_network' if c.for_network else lmi:>24s}"
+        name = "for_network" if c.for_network else "for_any_order" if c.for_any_order else lmi
+        lines.append(f"  {name:>24s}"
                      f"{'yes' if c.row.get('certified') else 'no':>11s}{fmt(c.row.get('e_p_p95')):>10s}"
                      f"{'' if rate is None else f'{100 * rate:.0f} %':>7s}{fmt(c.row.get('peak_force')):>16s}{mark}")
     lines.append("  frontier (e_p p95 against peak force — what accuracy costs in thrust): "
@@ -128,9 +131,13 @@ def tuning_text(t, source: str) -> str:
 
 
 def tuned_gains_document(chosen, t) -> dict:
-    """The gains file of ``tune``: the best candidate's design (a ``Design``, or a ``NetworkDesign``
-    whose search moves to ``network_search``) and the tuning search of ``t`` (a ``Tuning``)."""
+    """The gains file of ``tune``: the best candidate's design (a ``Design``, a ``NetworkDesign``
+    whose search moves to ``network_search``, or an ``OrderDesign``, to ``order_search``) and the tuning
+    search of ``t`` (a ``Tuning``)."""
     if t.best.for_network:
         doc = network_gains_document(chosen)
         return {**doc, "network_search": doc["search"], "search": tuning_document(t)}
+    if t.best.for_any_order:
+        doc = order_gains_document(chosen)
+        return {**doc, "order_search": doc["search"], "search": tuning_document(t)}
     return {**gains_document(chosen), "search": tuning_document(t)}

@@ -10,7 +10,7 @@ import numpy as np
 from ..io.output import fmt as _fmt
 from ..io.output import plain
 from .analysis import describe_topology
-from .certification import network_document, network_lines
+from .certification import any_order_document, any_order_lines, network_document, network_lines
 
 if TYPE_CHECKING:
     from ..io.config import Topology
@@ -42,9 +42,11 @@ def impairments_document(v: Verification) -> dict:
     }
 
 
-def verification_document(v: Verification, gains_source: str, certified: bool, network=None) -> dict:
+def verification_document(v: Verification, gains_source: str, certified: bool, network=None, *, topology=None,
+                          any_order=None) -> dict:
     """``verify --json`` (SPEC B4), with the impairments that were simulated (and, for a network,
-    ``certificate.network``: the network certificate of the gains for it)."""
+    ``certificate.network``: the network certificate of the gains for it; for ``order: any``,
+    ``certificate.any_order`` and the runs on the worst signal found)."""
     models = {}
     for r in v.models:
         entry = {"deso": _metrics_document(r.deso, v.actuators.limits)}
@@ -55,6 +57,8 @@ def verification_document(v: Verification, gains_source: str, certified: bool, n
     th = v.thresholds
     s = v.settings
     extra = {} if network is None else {"certificate": {"network": network_document(network)}}
+    if any_order is not None:
+        extra.setdefault("certificate", {})["any_order"] = any_order_document(any_order)
     return plain({
         "passed": v.passed,
         "failures": list(v.failures),
@@ -69,7 +73,17 @@ def verification_document(v: Verification, gains_source: str, certified: bool, n
                 "leader": {"start": list(s.leader.start), "velocity": list(s.leader.velocity)},
                 "integration": integration_document(v.trajectories[0].integration)},
         **extra,
+        **({} if v.worst is None else {"worst_signal": _worst_document(v.worst, topology)}),
     })
+
+
+def _worst_document(w: Verification, topology: Topology) -> dict:
+    """``order: any``: the runs on the worst signal found — its schedule, verdict and metrics."""
+    sched = w.schedule
+    return {"schedule": {"sequence": [topology.modes[m].name for m in sched.sequence], "dwell": list(sched.dwell),
+                         "order": "cyclic"},
+            "passed": w.passed, "failures": list(w.failures),
+            "models": {r.model: {"deso": _metrics_document(r.deso, w.actuators.limits)} for r in w.models}}
 
 
 def integration_document(i) -> dict:
@@ -121,16 +135,18 @@ def impairments_text(v: Verification) -> str:
     return "impairments: " + "; ".join(parts)
 
 
-def _header(topology: Topology, gains_source: str, certified: bool, network=None) -> list[str]:
+def _header(topology: Topology, gains_source: str, certified: bool, network=None, any_order=None) -> list[str]:
     return [describe_topology(topology), f"  gains: {gains_source} ({'certified' if certified else 'NOT certified'})",
-            *(network_lines(network) if network is not None else ())]
+            *(network_lines(network) if network is not None else ()),
+            *(any_order_lines(any_order) if any_order is not None else ())]
 
 
-def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool, network=None) -> str:
+def verification_text(v: Verification, topology: Topology, gains_source: str, certified: bool, network=None,
+                      any_order=None) -> str:
     th = v.thresholds
     s = v.settings
     lines = [
-        *_header(topology, gains_source, certified, network),
+        *_header(topology, gains_source, certified, network, any_order),
         f"  run: {s.duration:g} s, dt = {s.dt:g} s, seed {s.seed}, disturbance "
         f"{_disturbance_label(s)}, uncertainty ×{s.uncertainty:g}",
         f"  {impairments_text(v)}",
@@ -142,6 +158,23 @@ def verification_text(v: Verification, topology: Topology, gains_source: str, ce
         + ("" if th.saturation_fraction is None
            else f"{'':36s}{'≤ ' + _fmt(100 * th.saturation_fraction, 3) + ' %':>11s}"),
     ]
+    lines += _model_rows(v)
+    if v.worst is not None:
+        lines.append(f"  worst signal found ({_signal_text(v.worst, topology)}, repeated):")
+        lines += _model_rows(v.worst)
+    lines += [f"  failed: {f}" for f in v.failures]
+    lines.append("PASSED" if v.passed else "FAILED")
+    return "\n".join(lines)
+
+
+def _signal_text(w: Verification, topology: Topology) -> str:
+    """The worst signal's pieces, from the schedule its runs flew (``G2 0.5 s → G1 0.5 s``)."""
+    return " → ".join(f"{topology.modes[m].name} {d:g} s" for m, d in zip(w.schedule.sequence, w.schedule.dwell))
+
+
+def _model_rows(v: Verification) -> list[str]:
+    """The table's rows of each model: DESO, baseline, their ratio, peak |τ|."""
+    th, lines = v.thresholds, []
     for r in v.models:
         for law, m in (("DESO (57)", r.deso), ("baseline (101)", r.baseline)):
             if m is None:
@@ -157,9 +190,7 @@ def verification_text(v: Verification, topology: Topology, gains_source: str, ce
             against = "" if limits is None else "  against ±[" + ", ".join(_fmt(x, 3) for x in limits) + "]"
             lines.append(f"  {r.model + ' peak |τ|':26s}" + ", ".join(_fmt(x) for x in r.deso.peak_tau)
                          + f"  (N, N, N, N m, N m){against}")
-    lines += [f"  failed: {f}" for f in v.failures]
-    lines.append("PASSED" if v.passed else "FAILED")
-    return "\n".join(lines)
+    return lines
 
 
 def trajectories_npz(v: Verification, topology: Topology) -> bytes:
@@ -180,14 +211,19 @@ def trajectories_npz(v: Verification, topology: Topology) -> bytes:
     return buf.getvalue()
 
 
-def monte_carlo_document(mc) -> dict:
-    """The ``monte_carlo`` section of ``verify --json`` (and of a sweep row)."""
+def monte_carlo_document(mc, names=None) -> dict:
+    """The ``monte_carlo`` section of ``verify --json`` (and of a sweep row); ``names``: the modes', for
+    the worst signal's schedule (``order: any``)."""
     return plain({
         "runs": mc.runs, "passed": mc.passed, "pass_rate": mc.pass_rate, "ci95": list(mc.ci95),
         "min_pass_rate": mc.min_pass_rate, "quantiles": mc.quantiles(), "worst_seed": mc.worst.seed,
         "peak_force": mc.peak_force, "evidence": mc.evidence,
         "realisations": [{"seed": o.seed, "passed": o.passed, "e_p": o.e_p, "e_v": o.e_v, "e_d": o.e_d,
                           "uncertainty": o.uncertainty, "failures": list(o.failures)} for o in mc.outcomes],
+        **({} if mc.worst_signal is None else {"worst_signal": {
+            "schedule": {"sequence": [names[m] if names else m for m in mc.worst_schedule.sequence],
+                         "dwell": list(mc.worst_schedule.dwell),
+                         "order": "cyclic"}, **monte_carlo_document(mc.worst_signal)}}),
     })
 
 
@@ -205,23 +241,29 @@ def _monte_carlo_lines(mc) -> list[str]:
     lines.append(f"  worst run: seed {w.seed} (e_p {_fmt(w.e_p)} m{', failed' if not w.passed else ''}); "
                  f"replay it with --seed {w.seed} --runs 1")
     lines += [f"  seed {w.seed}: {f}" for f in w.failures if mc.table is None or w.seed != mc.table.settings.seed]
+    if mc.worst_signal is not None:
+        ws, q = mc.worst_signal, mc.worst_signal.quantiles()["e_p"]
+        lines.append(f"  worst signal found, same seeds: {ws.passed}/{ws.runs} runs passed, pass rate "
+                     f"{100 * ws.pass_rate:.1f} %; e_p median {_fmt(q['median'])}, p95 {_fmt(q['p95'])}, "
+                     f"max {_fmt(q['max'])} m")
     return lines
 
 
-def monte_carlo_text(mc, topology: Topology, gains_source: str, certified: bool, network=None) -> str:
+def monte_carlo_text(mc, topology: Topology, gains_source: str, certified: bool, network=None, any_order=None) -> str:
     """``verify --runs N``: the summary, then the table of the worst run that did not break down."""
-    lines = _header(topology, gains_source, certified, network) + _monte_carlo_lines(mc)
+    lines = _header(topology, gains_source, certified, network, any_order) + _monte_carlo_lines(mc)
     if mc.table is not None:
         table = verification_text(mc.table, topology, gains_source, certified).splitlines()
         lines += [f"  worst run with a table (seed {mc.table.settings.seed}):"] + table[2:-1]
     return "\n".join(lines + ["PASSED" if mc.exit_code == 0 else "FAILED"])
 
 
-def monte_carlo_verification_document(mc, gains_source: str, certified: bool, network=None) -> dict:
-    """``verify --runs N --json``: the worst tabled run's document with ``monte_carlo`` added."""
+def monte_carlo_verification_document(mc, gains_source: str, certified: bool, network=None, names=None) -> dict:
+    """``verify --runs N --json``: the worst tabled run's document with ``monte_carlo`` added (``names``:
+    the modes')."""
     doc = (verification_document(mc.table, gains_source, certified, network) if mc.table is not None else
            {"passed": False, "failures": list(mc.worst.failures),
             "gains": {"source": gains_source, "certified": certified}})
     if network is not None and mc.table is None:
         doc["certificate"] = plain({"network": network_document(network)})
-    return {**doc, "monte_carlo": monte_carlo_document(mc)}
+    return {**doc, "monte_carlo": monte_carlo_document(mc, names)}

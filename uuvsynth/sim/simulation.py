@@ -80,7 +80,7 @@ def stack_runs(runs, s: VerifySettings, topology: Topology) -> tuple[list[Run], 
     order = sorted(range(len(runs)), key=lambda r: runs[r].model != "linear")
     stacked = [runs[r] for r in order]
     seeds = list(dict.fromkeys(r.seed for r in stacked))
-    if topology.schedule is not None and topology.schedule.order == "random" and len(seeds) > 1:
+    if topology.schedule is not None and topology.schedule.drawn and len(seeds) > 1:
         raise ConfigError("a random-order schedule draws its switching signal from the seed: "
                           "simulate one seed at a time")
     return stacked, order, seeds

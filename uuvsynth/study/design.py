@@ -13,7 +13,7 @@ from ..certificate.checks import binding, certify
 from ..certificate.network import network_certificate
 from ..certificate.recertify import Deployed
 from ..certificate.verdict import Certificate, add_network
-from ..errors import InfeasibleError, SolverError
+from ..errors import ConfigError, InfeasibleError, SolverError
 from ..graph.spectra import Analysis, analyze, check_assumptions
 from ..io.config import DesignSettings, Topology
 from ..lmi.channel import Gains
@@ -58,18 +58,29 @@ def design(topology: Topology, settings: DesignSettings | None = None) -> Design
 
     Raises
     ------
+    ConfigError
+        ``for_network`` and ``for_any_order`` both set.
     TopologyError
         Assumption 2 or 3 fails (nothing to design for).
     InfeasibleError, SolverError
     NotCertifiedError
-        ``for_network`` and no candidate is certified (exit 1; the message names the binding constraint).
+        ``for_network`` or ``for_any_order`` and no candidate is certified (exit 1; the message names the
+        binding constraint).
     """
     if settings is not None:
         topology = replace(topology, design=settings)
+    if topology.design.for_network and topology.design.for_any_order:
+        # the two searches certify different sets of signals; their union has no search yet
+        raise ConfigError(f"{topology.source}: design.for_any_order: set one of for_network and for_any_order; "
+                          "with order: any and a network, for_any_order also bounds every order on the network")
     analysis = analyze(topology)
     check_assumptions(analysis)
     if topology.design.for_network:
         return _for_network(topology, analysis)
+    if topology.design.for_any_order:
+        from .orderdesign import for_any_order
+
+        return for_any_order(topology, analysis)
     try:
         syn = synthesize(analysis.lambda0, topology.design, switching=topology.switching)
         cert = certify(analysis, syn)

@@ -26,6 +26,7 @@ from ..io.yamlio import read_yaml
 from ..lmi.channel import Gains
 
 if TYPE_CHECKING:
+    from ..certificate.anyorder import AnyOrder
     from ..certificate.network import NetworkCertificate
     from ..graph.spectra import Analysis
     from ..io.scenario import VerifySettings
@@ -134,6 +135,9 @@ class ObtainedGains:
     network : NetworkCertificate or None
         The network certificate on the file's own network, when obtaining computed it (the design's,
         or the one the file's verdict was compared with); :func:`flown_verdict` reuses it.
+    any_order : AnyOrder or None
+        ``order: any``: the any-order certificate computed while obtaining the gains (its worst signal
+        is the one ``verify`` flies beside a random admissible one).
     """
 
     deployed: Deployed
@@ -142,6 +146,7 @@ class ObtainedGains:
     idealised: bool | None = None
     warnings: tuple[str, ...] = ()
     network: NetworkCertificate | None = None
+    any_order: AnyOrder | None = None
 
     @property
     def gains(self) -> Gains:
@@ -184,7 +189,8 @@ def obtain_gains(topology: Topology, gains_path: str | Path | None = None, *, an
         d = design(topology)
         net = d.certificate.network
         return ObtainedGains(d.deployed(source), design=d, idealised=all(c.passed for c in d.certificate.checks),
-                             network=None if net is None else replace(net, margins=None))
+                             network=None if net is None else replace(net, margins=None),
+                             any_order=d.certificate.any_order)
     path = str(gains_path)
     deployed = load_gains(path, topology) if same_topology else read_gains(path).deployed
     if analysis is None:
@@ -193,7 +199,7 @@ def obtain_gains(topology: Topology, gains_path: str | Path | None = None, *, an
     flown = with_network(base, topology, deployed.gains, analysis.graphs)
     note = recorded_mismatch(deployed, flown.certified)
     return ObtainedGains(deployed, path=path, idealised=base.certified, warnings=(note,) if note else (),
-                         network=flown.network)
+                         network=flown.network, any_order=base.any_order)
 
 
 @dataclass(frozen=True)
@@ -305,4 +311,6 @@ def network_with_margins(topology: Topology, analysis: Analysis, gains_path: str
     check_assumptions(analysis)
     gains = obtain_gains(topology, gains_path).gains
     net = network_certificate(topology, analysis.graphs, gains)
+    if net.period == 0:  # order any: no period to scan margins on (its notes say so)
+        return net
     return replace(net, margins=network_margins(topology, analysis.graphs, gains))

@@ -18,7 +18,7 @@ the normal approximation claims certainty.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -26,6 +26,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..graph.topology import Graph, topology_graphs
 from ..io.config import Topology
+from ..io.modes import Schedule
 from ..io.scenario import VerifySettings
 from ..lmi.channel import Gains
 from .verification import Verification, evidence, runs_of, verify, verify_seeds
@@ -107,12 +108,18 @@ class MonteCarlo:
     table : Verification or None
         The whole verification of the worst run that did not break down (its detailed table),
         None when every run broke down.
+    worst_signal : MonteCarlo or None
+        ``order: any``: the same seeds flown on the worst signal found (``worst_schedule``, a cyclic
+        schedule), beside these runs' random admissible signals; both must pass.
+    worst_schedule : Schedule or None
     """
 
     outcomes: tuple[RunOutcome, ...]
     min_pass_rate: float
     evidence: str
     table: Verification | None = None
+    worst_signal: MonteCarlo | None = None
+    worst_schedule: Schedule | None = None
 
     @property
     def runs(self) -> int:
@@ -150,7 +157,8 @@ class MonteCarlo:
 
     @property
     def exit_code(self) -> int:
-        return 0 if self.pass_rate >= self.min_pass_rate else 1
+        worst_ok = self.worst_signal is None or self.worst_signal.exit_code == 0
+        return 0 if self.pass_rate >= self.min_pass_rate and worst_ok else 1
 
 
 BATCH_ROWS = 2048  # stacked rows (runs × followers) of one batched propagation of linear realisations
@@ -167,7 +175,7 @@ def _outcome(seed: int, s: VerifySettings, v: Verification) -> RunOutcome:
 def _batch(topology: Topology, gains: Gains, s: VerifySettings, seeds: list[int], graphs):
     """Outcomes and verifications of ``seeds`` in one propagation when the case allows it (the linear
     model, a fixed or cyclic schedule), else — or when one of them breaks down — one at a time."""
-    random_order = topology.schedule is not None and topology.schedule.order == "random"
+    random_order = topology.schedule is not None and topology.schedule.drawn
     if len(seeds) > 1 and s.model == "linear" and not random_order:
         try:
             vs = verify_seeds(topology, gains, s, seeds, graphs=graphs)
@@ -190,7 +198,7 @@ def _realise(topology: Topology, gains: Gains, settings: VerifySettings, seed: i
 
 def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
                 runs: int | None = None, graphs: tuple[Graph, ...] | None = None,
-                progress: Callable[[float], None] | None = None) -> MonteCarlo:
+                progress: Callable[[float], None] | None = None, worst: Schedule | None = None) -> MonteCarlo:
     """Verify ``runs`` seeded realisations (``verify.runs`` by default), seeds ``S, S+1, …``.
 
     Parameters
@@ -204,6 +212,8 @@ def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | Non
     graphs : tuple of Graph, optional
     progress : callable, optional
         Called with the completed fraction after each run.
+    worst : Schedule, optional
+        ``order: any``: the worst signal found (a cyclic schedule), flown on the same seeds too.
     """
     s = settings or topology.verify
     n = runs or s.runs
@@ -220,7 +230,8 @@ def monte_carlo(topology: Topology, gains: Gains, settings: VerifySettings | Non
         if progress is not None:
             progress(len(outcomes) / n)
     label = evidence(topology, s)
-    if topology.schedule is not None and topology.schedule.order == "random":
-        label = (f"random-order schedule: statistical evidence over {n} realisations of the switching signal "
-                 f"(seeds {s.seed}–{s.seed + n - 1})")
-    return MonteCarlo(tuple(outcomes), s.min_pass_rate, label, table)
+    if topology.schedule is not None and topology.schedule.drawn:
+        label = (f"{'random-order' if topology.schedule.order == 'random' else 'every-order'} schedule: statistical "
+                 f"evidence over {n} realisations of the switching signal (seeds {s.seed}–{s.seed + n - 1})")
+    inner = None if worst is None else monte_carlo(replace(topology, schedule=worst), gains, s, runs=n, graphs=graphs)
+    return MonteCarlo(tuple(outcomes), s.min_pass_rate, label, table, inner, worst)

@@ -4,7 +4,10 @@ Search (each candidate is a sweep point, :func:`uuvsynth.study.sweep.evaluate`: 
 Monte-Carlo verify with the same seeds, impairments included):
 
 0. with ``for_network`` (the file's ``design.for_network``), the network search's gains
-   (:mod:`uuvsynth.study.netdesign`); the refinement below stays in the LMI family;
+   (:mod:`uuvsynth.study.netdesign`); with ``for_any_order`` (``design.for_any_order``), the gains of
+   the search for every admissible order (:mod:`uuvsynth.study.orderdesign`); the refinement below
+   stays in the LMI family (an ``order: any`` file's LMI candidates are certified only with the
+   any-order certificate);
 1. the file's own design, then a coarse log-grid of the decay rates, ``observer_decay × controller_decay`` over
    ``COARSE_OBSERVER × COARSE_CONTROLLER`` at the file's γ, with ``paper_strict`` off (the decay
    rates are what is searched);
@@ -46,11 +49,14 @@ class Candidate:
     gamma: float
     row: dict
     for_network: bool = False  # the design.for_network search's gains (the decay rates are not used)
+    for_any_order: bool = False  # the design.for_any_order search's gains (likewise)
 
     @property
     def point(self) -> dict:
         if self.for_network:
             return {"design.for_network": True}
+        if self.for_any_order:
+            return {"design.for_any_order": True}
         return {"design.for_network": False, "design.paper_strict": False, "design.observer_decay": self.observer_decay,
                 "design.controller_decay": self.controller_decay, "design.gamma": self.gamma}
 
@@ -91,7 +97,8 @@ def _key(od: float, oc: float, g: float) -> tuple[float, float, float]:
 
 def tune(document: dict, source: str, runs: int, budget: int = DEFAULT_BUDGET, *,
          start: tuple[float, float, float] = (2.0, 0.5, 1.0), for_network: bool = False,
-         executor: Executor | None = None, progress: Callable[[float], None] | None = None) -> Tuning:
+         for_any_order: bool = False, executor: Executor | None = None,
+         progress: Callable[[float], None] | None = None) -> Tuning:
     """Search decay rates and γ for the best certified design (see the module docstring).
 
     Parameters
@@ -110,10 +117,14 @@ def tune(document: dict, source: str, runs: int, budget: int = DEFAULT_BUDGET, *
     for_network : bool
         Start from the ``design.for_network`` gains (the file's own when it sets it): the first
         candidate; the LMI grid and its refinement follow.
+    for_any_order : bool
+        Likewise, from the ``design.for_any_order`` gains.
     executor : Executor, optional
         An entered :class:`uuvsynth.study.sweep.Executor`; by default this process.
     """
     ex = executor or Executor(workers=1)
+    if for_any_order:  # the grid is of LMI designs: the file's own search is the first candidate alone
+        document = apply(document, {"design.for_any_order": False})
     tried: dict[tuple, Candidate] = {}
 
     def evaluate(points: list[tuple]) -> None:
@@ -129,10 +140,11 @@ def tune(document: dict, source: str, runs: int, budget: int = DEFAULT_BUDGET, *
             progress(len(tried) / budget)
 
     def best(lmi: bool = False) -> Candidate | None:
-        ok = [c for c in tried.values() if math.isfinite(c.score) and not (lmi and c.for_network)]
+        ok = [c for c in tried.values()
+              if math.isfinite(c.score) and not (lmi and (c.for_network or c.for_any_order))]
         return min(ok, key=lambda c: (c.score, c.force)) if ok else None
 
-    first = [(*start, True)] if for_network else []
+    first = [(*start, True)] if for_network else [(*start, False, True)] if for_any_order else []
     evaluate(first + [start] + [(od, oc, start[2]) for od in COARSE_OBSERVER for oc in COARSE_CONTROLLER])
     step = 0.5  # in log2 of the decay rates
     while len(tried) < budget and (b := best(lmi=True)) is not None and step >= 0.125:
@@ -156,13 +168,14 @@ def tune_plan(topology: Topology, runs: int | None = None, budget: int | None = 
 
 def tune_topology(topology: Topology, document: dict, runs: int, budget: int, *, executor: Executor | None = None,
                   progress: Callable[[float], None] | None = None) -> Tuning:
-    """:func:`tune`, started from the topology file's own design (its α_o, α_c, γ and ``for_network``).
+    """:func:`tune`, started from the topology file's own design (its α_o, α_c, γ, ``for_network`` and
+    ``for_any_order``).
 
     ``document`` is the file's document (:func:`uuvsynth.io.yamlio.read_yaml`) that ``topology`` was parsed from.
     """
     d = topology.design
     return tune(document, topology.source, runs, budget, start=(d.alpha_o, d.alpha_c, d.gamma),
-                for_network=d.for_network, executor=executor, progress=progress)
+                for_network=d.for_network, for_any_order=d.for_any_order, executor=executor, progress=progress)
 
 
 def tuned_design(t: Tuning, document: dict, topology: Topology) -> Design:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..graph.topology import Graph, topology_graphs
 from ..io.config import Topology
+from ..io.modes import Schedule
 from ..io.scenario import Thresholds, VerifySettings
 from ..lmi.channel import Gains
 from ..sim.actuators import Actuators, resolve
@@ -88,6 +89,11 @@ class Verification:
     actuators : Actuators
         The actuator numbers the runs were flown with.
     trajectories : tuple of Trajectory
+    worst : Verification or None
+        ``order: any``: the same runs on the worst signal found (a cyclic schedule), beside this one's
+        random admissible signal; both must pass.
+    schedule : Schedule or None
+        The schedule flown.
     """
 
     passed: bool
@@ -98,6 +104,8 @@ class Verification:
     settings: VerifySettings
     actuators: Actuators
     trajectories: tuple[Trajectory, ...]
+    worst: Verification | None = None
+    schedule: Schedule | None = None
 
     @property
     def exit_code(self) -> int:
@@ -151,13 +159,17 @@ def evidence(topology: Topology, settings: VerifySettings) -> str:
         return "fixed topology"
     if sched.order == "cyclic":
         return "cyclic schedule (the monodromy certificate is exact for it)"
+    if sched.order == "any":
+        return (f"every admissible order: one random admissible signal (seed {settings.seed}); the any-order "
+                "certificate covers them all")
     return (f"random-order schedule: statistical evidence only, one realisation of the switching "
             f"signal (seed {settings.seed}); try other seeds")
 
 
 def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = None, *,
            graphs: tuple[Graph, ...] | None = None, record: bool = False,
-           progress: Callable[[float], None] | None = None, **simulate_options) -> Verification:
+           progress: Callable[[float], None] | None = None, worst: Schedule | None = None,
+           **simulate_options) -> Verification:
     """Simulate the fleet with the given gains and compare the metrics with the thresholds.
 
     Parameters
@@ -173,6 +185,9 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
         Keep whole trajectories (for figures and ``--save``); the metrics never need them.
     progress : callable, optional
         Called with the completed fraction of the simulation.
+    worst : Schedule, optional
+        ``order: any``: the worst signal found (the any-order certificate's, a cyclic schedule), flown
+        too; the verification passes when both do.
     **simulate_options
         Passed to :func:`uuvsynth.sim.simulation.simulate_runs` (``plant``, ``nominal``, ``initial``).
 
@@ -185,9 +200,15 @@ def verify(topology: Topology, gains: Gains, settings: VerifySettings | None = N
     if isinstance(s.uncertainty, tuple):  # a range: this seed's draw
         s = s.realisation(s.seed)
     act = resolve(s.actuators, simulate_options.get("nominal", NOMINAL).params)
-    trajectories = simulate_runs(topology, graphs or topology_graphs(topology), gains, runs_of(s), settings=s,
-                                 record=record, progress=progress, actuators=act, **simulate_options)
-    return _judge(topology, s, act, trajectories)
+    graphs = graphs or topology_graphs(topology)
+    trajectories = simulate_runs(topology, graphs, gains, runs_of(s), settings=s, record=record, progress=progress,
+                                 actuators=act, **simulate_options)
+    v = _judge(topology, s, act, trajectories)
+    if worst is None:
+        return v
+    w = verify(replace(topology, schedule=worst), gains, s, graphs=graphs, record=record, **simulate_options)
+    return replace(v, passed=v.passed and w.passed, worst=w,
+                   failures=v.failures + tuple(f"worst signal: {f}" for f in w.failures))
 
 
 def runs_of(s: VerifySettings, seed: int | None = None) -> tuple[Run, ...]:
@@ -230,4 +251,4 @@ def _judge(topology: Topology, s: VerifySettings, act: Actuators, trajectories) 
         results.append(ModelResult(m, deso, base, ratio))
     failures = tuple(f for r in results for f in _failures(r, s.thresholds))
     return Verification(not failures, failures, s.thresholds, tuple(results), evidence(topology, s), s, act,
-                        tuple(trajectories))
+                        tuple(trajectories), schedule=topology.schedule)

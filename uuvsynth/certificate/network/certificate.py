@@ -45,10 +45,14 @@ from ...lmi.channel import Gains
 from ..radius import Radius
 from .loss import mean_square_radius
 from .noise import predicted_noise
+from .orders import every_order
 from .period import BUDGET, certified_period, law_radius
 
 NOTE_NOISE = "sensing noise enters the linear loop additively: it does not change ρ_net"
 NOTE_SATURATION = "actuator saturation lies outside a linear certificate (verify checks it)"
+NOTE_ANY = ("every admissible order: packet loss, the predicted noise error and the margins are not computed "
+            "(`uuvsynth verify` flies random admissible signals and the worst one found)")
+ORDER_BUDGET = 60.0  # s for each law's any-order bounds on the network
 
 
 @dataclass(frozen=True)
@@ -71,6 +75,10 @@ class NetworkCertificate:
         Under the per-packet Bernoulli loss (None: no loss, or not computed).
     margins, predicted : dict or None
     notes : tuple of str
+    every_order : dict of str to Bound, or None
+        ``order: any``: the worst growth rate of (57) (``deso``) and of (101) (``baseline``) over every
+        admissible signal on this network (:mod:`~.orders`); ``deso`` and ``baseline`` then say why
+        there is no ρ, and the verdict is ``every_order``'s.
     """
 
     deso: Radius
@@ -83,9 +91,12 @@ class NetworkCertificate:
     margins: dict | None = None
     predicted: dict | None = None
     notes: tuple[str, ...] = (NOTE_NOISE, NOTE_SATURATION)
+    every_order: dict | None = None
 
     @property
     def certified(self) -> bool:
+        if self.every_order is not None:
+            return self.every_order["deso"].verdict == "certified"
         return bool(self.deso.stable)
 
     @property
@@ -98,6 +109,11 @@ class NetworkCertificate:
         """Why it is not certified (None when it is)."""
         if self.certified:
             return None
+        if self.every_order is not None:
+            b = self.every_order["deso"]
+            upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
+            return (f"network certificate, every admissible order: the worst growth rate of the DESO loop is in "
+                    f"[{b.lower:.4g}, {upper}] 1/s — {b.verdict} on this network ({self.network})")
         if self.deso.rho is None:
             return f"network certificate undecided: ρ_net {self.deso.unresolved()}"
         if self.deso.bound is not None:
@@ -154,6 +170,8 @@ def network_certificate(topology, graphs, gains: Gains, settings=None, *, budget
     s = settings or topology.verify
     if s.ideal_network:
         return None
+    if topology.schedule is not None and topology.schedule.order == "any":
+        return _every_order(topology, graphs, gains, s)
     radii = {law: law_radius(topology, graphs, gains, s, law, budget=budget) if law in laws else
              Radius(None, why="not computed") for law in ("deso", "baseline")}
     period = certified_period(topology, s)
@@ -162,3 +180,15 @@ def network_certificate(topology, graphs, gains: Gains, settings=None, *, budget
     mean_square = mean_square_radius(topology, graphs, gains, s) if stable else None
     return NetworkCertificate(radii["deso"], radii["baseline"], period * s.dt, period, describe(s.sensing, s.comms),
                               s.comms.loss, mean_square_rho=mean_square, predicted=predicted)
+
+
+def _every_order(topology, graphs, gains: Gains, s) -> NetworkCertificate:
+    """``order: any``: the any-order bounds on the network's lifted piece maps, or why they are out of reach."""
+    bounds = every_order(topology, graphs, gains, s, ORDER_BUDGET)
+    notes = (NOTE_NOISE, NOTE_SATURATION, NOTE_ANY)
+    if isinstance(bounds, str):
+        why = Radius(None, why=f"every admissible order on this network is out of reach: {bounds}")
+        return NetworkCertificate(why, why, 0.0, 0, describe(s.sensing, s.comms), s.comms.loss, notes=notes)
+    none = Radius(None, why="every admissible order: no period, see the any-order bounds")
+    return NetworkCertificate(none, none, 0.0, 0, describe(s.sensing, s.comms), s.comms.loss, notes=notes,
+                              every_order=bounds)

@@ -48,14 +48,15 @@ class Window:
     events: Events
 
 
-def window_of(topology, sensing, comms, dt: float, period: int) -> Window:
-    """The window that starts a whole number of periods in, past every lag (each signal sampled before)."""
+def window_of(topology, sensing, comms, dt: float, period: int, mode: int | None = None) -> Window:
+    """The window that starts a whole number of periods in, past every lag (each signal sampled before);
+    the schedule's modes, or ``mode`` held throughout (a piece of an ``order: any`` signal)."""
     lags = [round(s.latency / dt) for s in (sensing,) if not s.ideal] + [round(c.delay / dt) for c in (comms,)
                                                                           if not c.ideal]
     start = period * -(-max(lags + [0]) // period)
     end = start + period
     ev = Events.of(sensing, comms, dt, end)
-    modes = mode_signal(topology, end, dt, 0)  # cyclic or fixed: no draw
+    modes = mode_signal(topology, end, dt, 0) if mode is None else np.full(end, mode)  # cyclic or fixed: no draw
     cuts = set(ev.instants[(ev.instants >= start) & (ev.instants < end)].tolist())
     cuts |= set((np.flatnonzero(np.diff(modes[start:end])) + start + 1).tolist()) | {start}
     cuts = sorted(cuts)
@@ -225,4 +226,6 @@ def law_radius(topology, graphs, gains: Gains, settings, law: str = "deso", *, b
     """
     if topology.schedule is not None and topology.schedule.order == "random":
         return Radius(None, why="a random-order schedule has no period; verify's Monte-Carlo covers it")
+    if topology.schedule is not None and topology.schedule.order == "any":
+        return Radius(None, why="every admissible order has no period: the network's any-order bounds cover it")
     return radius_of(lifted(topology, graphs, gains, settings, law, model=model), budget)
