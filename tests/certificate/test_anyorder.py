@@ -106,18 +106,28 @@ def accepts(automaton, word) -> bool:
     return bool(current)
 
 
+DEAD_END = {"G1": ["G2"], "G2": ["G1"], "G3": ["G4"], "G4": ["G3"]}  # at 0.9 s every other block is G2 or G4 alone
+
+
 @pytest.mark.parametrize("window, dwells, follows", [
-    (1.0, [0.5], None), (1.5, [0.5, 1.0], None), (1.0, [0.5], {"G1": ["G2", "G3"], "G2": ["G1"]})])
+    (1.0, [0.5], None), (1.5, [0.5, 1.0], None), (1.0, [0.5], {"G1": ["G2", "G3"], "G2": ["G1"]}),
+    (0.9, [0.5], DEAD_END)])
 def test_the_automaton_admits_exactly_the_admissible_periodic_words(window, dwells, follows):
     import itertools
 
     top = paper_topology(window=window, dwell=dwells, follows=follows)
     automaton = admissible(topology_graphs(top), top.schedule)
-    fol = None if follows is None else {0: {1, 2}, 1: {0}, 2: {0, 1, 3}, 3: {0, 1, 2}}
+    fol = None if follows is None else {int(k[1]) - 1: {int(m[1]) - 1 for m in v} for k, v in follows.items()}
+    fol = None if fol is None else {m: fol.get(m, {0, 1, 2, 3} - {m}) for m in range(4)}
     pieces = [(m, d) for m in range(4) for d in dwells]
     for length in range(1, 5):
         for word in itertools.product(pieces, repeat=length):
             assert accepts(automaton, word) == ref.periodic_admissible(4, PAPER, word, window, follows=fol), word
+
+
+def test_no_admissible_signal_leaves_no_state():
+    top = paper_topology(window=0.9, follows=DEAD_END)
+    assert admissible(topology_graphs(top), top.schedule).states == ()
 
 
 def test_counterexample_is_a_cyclic_schedule_with_that_monodromy(strong):

@@ -16,7 +16,7 @@ every admissible signal, ``lower ≤ sup_σ limsup (1/t) ln ‖x(t)‖ ≤ upper
   Roozbehani, 2014): one matrix ``P_q ≻ 0`` per state q of the automaton, with
   ``E_ℓᵀ P_q' E_ℓ ⪯ e^{2 r τ_ℓ} P_q`` on every transition ``q —ℓ→ q'`` (``E_ℓ`` the piece's map,
   ``τ_ℓ`` its dwell). Along any admissible signal there is a run, so ``V_q(x) = xᵀ P_q x`` grows by
-  at most ``e^{2 r τ}`` per piece: ``‖x(t)‖ ≤ c e^{r t}``. First one common ``P`` is tried (it suffices
+  at most ``e^{2 r τ}`` per piece: ``‖x(t)‖ ≤ c e^{r t}``. First one common ``P`` is tried (it may suffice
   when every mode alone is stable, e.g. reaches every follower), then one per state. Where they are
   small (``LMI_VARIABLES``) the LMIs are posed in cvxpy (``r`` by bisection, the factors
   ``e^{−2 r τ}`` as parameters: compiled once) and solved by Clarabel; above, or while a gap remains,
@@ -57,7 +57,7 @@ CYCLE_LIMIT = 2_000  # periodic signals it tries at most
 BEAM, BEAM_PIECES = 32, 32  # then: the paths kept per step, and their pieces, of the search for longer ones
 TEXT_PIECES = 8  # pieces of a signal written out in words
 TIE = 1e-12  # relative: rates this close are one (ρ of a product and of its repetition differ by rounding)
-DIMENSION_LIMIT = 90  # states of a block the LMIs take (30 followers of (59): 90 × 90 matrices per state)
+DIMENSION_LIMIT = 90  # states of a block the upper bound takes (30 followers of (59): 90 × 90 matrices per state)
 BUDGET = 60.0  # s for one error system's bounds
 SOLVES = 8  # LMI solves of the search on r at most ...
 PRECISION = 0.02  # ... or until upper − lower is below this (1/s)
@@ -68,8 +68,9 @@ DESCENT_STEPS = 300  # L-BFGS iterations per sharpness
 START_NOISE = 1e-3  # the perturbation of the descent's starting identity
 ROUNDING = 100  # × n ε κ(P): the allowance on the eigenvalues the NumPy check computes
 
+DECISIVE = ("observer", "tracking")  # (57)'s error systems: the verdict's
 SYSTEMS = (("observer", "estimation error (59)"), ("tracking", "tracking error (61), law (57)"),
-           ("comparison", "tracking error, comparison law (101)"))
+           ("comparison", "tracking error, comparison law (101), not in the verdict"))
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ def witness_text(w: Witness | None, names) -> str:
     words = [f"{names[m]} {d:g} s" for m, d in w.pieces]
     if len(words) > TEXT_PIECES:  # the whole signal is in its schedule (witness_schedule)
         words = words[:TEXT_PIECES - 2] + [f"… ({len(words)} pieces)"]
-    return f"{' → '.join(words)} repeated: ρ = {w.rho:.4g} per {w.period:g} s"
+    return f"{' → '.join(words)} repeated: ρ = {w.rho:.4g} per {w.period:g} s ({w.rate:.4g} 1/s)"
 
 
 def witness_schedule(w: Witness, names) -> dict:
@@ -167,16 +168,16 @@ class AnyOrder:
     @property
     def certified(self) -> bool:
         """(57)'s error systems both decay for every admissible signal."""
-        return all(self.bounds[k].verdict == "certified" for k in ("observer", "tracking"))
+        return all(k in self.bounds and self.bounds[k].verdict == "certified" for k in DECISIVE)
 
     @property
     def refuted(self) -> bool:
-        return any(self.bounds[k].verdict == "refuted" for k in ("observer", "tracking"))
+        return any(k in self.bounds and self.bounds[k].verdict == "refuted" for k in DECISIVE)
 
     @property
     def worst(self) -> Witness | None:
         """The worst signal found for (57): the witness of the larger lower bound of its two error systems."""
-        found = [self.bounds[k] for k in ("observer", "tracking") if k in self.bounds and self.bounds[k].witness]
+        found = [self.bounds[k] for k in DECISIVE if k in self.bounds and self.bounds[k].witness]
         return max(found, key=lambda b: b.lower).witness if found else None
 
 
@@ -194,27 +195,28 @@ def any_order_certificate(graphs: tuple[Graph, ...], schedule, gains: Gains, *, 
     except ValueError as exc:
         raise TopologyError(f"schedule.sequence: {exc}") from None
     if not automaton.states:
-        raise TopologyError(f"schedule.window: no block of at most {schedule.window:g} s is jointly connected")
+        raise TopologyError(f"schedule.window: no signal can be cut into jointly connected blocks of at most "
+                            f"{schedule.window:g} s")
     parts = {"observer": observer_parts(gains.L_s), "tracking": controller_parts(gains.K_s),
              "comparison": controller_parts(gains.baseline_K_s)}
     union = union_graph([graphs[m] for m in schedule.sequence])
     components = [c.nodes for c in union.components]
     names = tuple(g.name for g in graphs)
     made = {name: System.of_error(graphs, automaton, components, *parts[name]) for name in systems}
-    return AnyOrder(bounds_of(made, parts, budget, names), len(automaton.states), schedule.window, names)
+    return AnyOrder(bounds_of(made, parts, budget, names, DECISIVE), len(automaton.states), schedule.window, names)
 
 
-def bounds_of(systems: dict, parts: dict, budget: float, names: tuple[str, ...]) -> dict:
+def bounds_of(systems: dict, parts: dict, budget: float, names: tuple[str, ...], decisive=()) -> dict:
     """The bound of each system (a dict of :class:`System`; ``parts`` their defining matrices: equal parts,
-    one computation). The lower bounds come first: once one of (57)'s systems (the first two) is refuted,
-    so are the gains, and the others' upper bounds are not refined."""
+    one computation). The lower bounds come first: once one of the ``decisive`` systems is refuted, so
+    are the gains, and the others' upper bounds are not refined."""
     start = time.perf_counter()
     first = {}
     for name, system in systems.items():
         same = [k for k in first if all(np.array_equal(x, y) for x, y in zip(parts[k], parts[name]))]
         first[name] = same[0] if same else name
     lowers = {name: systems[name].lower(start + budget) for name in set(first.values())}
-    refuted = [name for name in list(systems)[:2] if _rate(lowers[first[name]]) >= 0]
+    refuted = [name for name in decisive if name in systems and _rate(lowers[first[name]]) >= 0]
     bounds = {}
     for name in systems:
         if first[name] != name:
@@ -254,7 +256,7 @@ class System:
         for F, E in self.pieces:
             if E[0].shape[0] > DIMENSION_LIMIT:
                 return None, (f"not attempted: a block of {E[0].shape[0]} states, more than the {DIMENSION_LIMIT} "
-                              "the LMIs take")
+                              "the upper bound takes")
             r, how = _upper(self.automaton, F, E, lower, deadline, precision, refine)
             upper = max(upper, r)
             methods.append(how)
@@ -374,9 +376,9 @@ def _upper(automaton: Automaton, F, E, lower: float, deadline: float, precision:
     LMIs where they are small enough (:data:`LMI_VARIABLES`), then, while the gap stays, by descent
     (:func:`_descend`; per state from the common function's factor)."""
     n = E[0].shape[0]
-    best, how = proven_rate(automaton, F, E, np.eye(n)), "identity (no Lyapunov function found)"
+    best, how = proven_rate(automaton, F, E, np.eye(n)), "P = I only (no better Lyapunov function found)"
     if lower >= 0 or refine:
-        return best, f"the identity's ({refine or 'not refined: the lower bound refutes'})"
+        return best, f"P = I only, loose ({refine or 'not refined: the lower bound refutes'})"
     alone = all(np.abs(np.linalg.eigvals(e)).max() < 1 for e in E)
     start = None  # the common function's factor, where one was found: where the descent per state starts
     for states in ((1,) if alone else ()) + (len(automaton.states),):

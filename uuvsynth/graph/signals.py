@@ -10,17 +10,20 @@ The automaton reads pieces. A state is ``(used, elapsed, last)``: what the curre
 make of the graph (whether their union is connected, and otherwise which future sets of modes
 would complete it), the block's length so far and the last mode. Reading ``(σ, τ)`` with
 ``elapsed + τ ≤ T`` goes on to ``(used ∪ σ, elapsed + τ, σ)`` and, when the union is connected, may
-also cut: ``(∅, 0, σ)``, a new block. A signal is admissible iff the automaton has an infinite run
-on it: every piece is at least the shortest dwell long, so an infinite run cuts infinitely often.
-States from which no cut can be reached are removed (no admissible signal passes them). The
-automaton is nondeterministic on purpose: cutting at the first connected instant is not always
-possible (the rest of the signal may then need a block longer than T).
+also cut: ``(∅, 0, σ)``, a new block. With dwells given as values, a signal is admissible iff the
+automaton has an infinite run on it: every piece is at least the shortest dwell long, so an
+infinite run cuts infinitely often. States on no infinite run are removed (no admissible signal
+passes them); when none is left, no signal is admissible. The automaton is nondeterministic on
+purpose: cutting at the first connected instant is not always possible (the rest of the signal may
+then need a block longer than T).
 
 Dwells given as an interval ``[min, max]`` are read as ``CELLS`` cells ``[d_j, d_{j+1}]`` plus the
 point ``max``: a cell's piece counts its left end towards the block's length — every admissible
-signal is then accepted (a piece of a cell is at least its left end long), and a signal built from
-the cells' left ends and ``max`` is admissible exactly. The certificate (:mod:`uuvsynth.certificate.anyorder`)
-covers every dwell inside each cell; its counterexamples use those points.
+signal is then accepted (a piece of a cell is at least its left end long), with some whose blocks
+are longer than T by less than a cell's width per piece (the set is over-approximated: a bound over
+it holds for the admissible set), and a signal built from the cells' left ends and ``max`` is
+admissible exactly. The certificate (:mod:`uuvsynth.certificate.anyorder`) covers every dwell inside
+each cell; its counterexamples use those points.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from .topology import Graph, union_graph
 CELLS = 4  # cells of a dwell interval
 MAX_MODES = 12  # modes in play whose connectivity of every subset is tabulated (2^12)
 TIME_TOL = 1e-9  # relative: a block exactly as long as the window fits
+PATHS = 100  # paths the cycle enumeration may explore per cycle it may return
 
 
 @dataclass(frozen=True)
@@ -55,8 +59,9 @@ class Automaton:
     ----------
     letters : tuple of Letter
     states : tuple of (int, float, int or None)
-        ``(used, elapsed, last)``: ``used`` a class of the current block's modes (0: no mode yet;
-        ``connected`` for a connected union), ``elapsed`` s, ``last`` the last mode (None at the start).
+        ``(used, elapsed, last)``: ``used`` a class of the current block's modes (0: no mode yet), by
+        the sets of modes that would complete them; ``elapsed`` s; ``last`` the last mode (None at the
+        start).
     transitions : tuple of (int, int, int)
         ``(state, letter, state)`` indices.
     starts : tuple of int
@@ -67,7 +72,6 @@ class Automaton:
     states: tuple[tuple[int, float, int | None], ...]
     transitions: tuple[tuple[int, int, int], ...]
     starts: tuple[int, ...]
-    connected: int
 
     @cached_property
     def outgoing(self) -> dict[int, list[tuple[int, int]]]:
@@ -80,8 +84,10 @@ class Automaton:
     def cycles(self, length: int, limit: int) -> tuple[tuple[int, ...], ...]:
         """Periodic admissible signals: paths of at most ``length`` pieces from a block's start back to
         it, as tuples of letter indices, each periodic signal once (one rotation), shortest first, at
-        most ``limit`` of them."""
+        most ``limit`` of them, after at most ``PATHS × limit`` paths explored (the shorter ones
+        first: a wide automaton stops at shorter cycles)."""
         seen: dict[tuple[int, ...], tuple[int, ...]] = {}
+        budget = PATHS * limit
         for depth in range(1, length + 1):
             for s in self.starts:
                 if self.states[s][2] is None:
@@ -89,6 +95,9 @@ class Automaton:
                 stack = [(s, ())]
                 while stack:
                     q, word = stack.pop()
+                    budget -= len(self.outgoing[q])
+                    if budget < 0:
+                        return tuple(seen.values())
                     for letter, q2 in self.outgoing[q]:
                         w = word + (letter,)
                         if len(w) < depth:
@@ -144,19 +153,16 @@ def admissible(graphs: tuple[Graph, ...], schedule) -> Automaton:
     modes = schedule.sequence
     bit = {m: 1 << k for k, m in enumerate(modes)}
     conn = connectivity(graphs, modes)
-    full = conn.size - 1
     # a block's modes matter only through the sets of modes that would complete them
     signature = {mask: tuple(np.flatnonzero(conn[mask | np.arange(conn.size)]).tolist()) for mask in range(conn.size)}
     classes: dict[tuple, int] = {}
     for mask in range(conn.size):
         classes.setdefault(signature[mask], mask)
-    connected = classes[signature[full]] if conn[full] else -1
     letters = tuple(Letter(m, d, w) for m in modes for d, w in dwell_letters(schedule))
     window = schedule.window * (1 + TIME_TOL)
 
     states: dict[tuple, int] = {}
     transitions: list[tuple[int, int, int]] = []
-    cuts: set[int] = set()
 
     def state(key) -> int:
         if key not in states:
@@ -176,30 +182,30 @@ def admissible(graphs: tuple[Graph, ...], schedule) -> Automaton:
             transitions.append((q, k, state((mask, round(elapsed + letter.dwell, 12), letter.mode))))
             if conn[mask]:
                 transitions.append((q, k, state((0, 0.0, letter.mode))))
-                cuts.add(len(transitions) - 1)
-    return _trimmed(letters, list(states), transitions, cuts, start, connected)
+    return _trimmed(letters, list(states), transitions, start)
 
 
-def _trimmed(letters, keys, transitions, cuts, start, connected) -> Automaton:
-    """Only the states on some run: reachable from the start and able to reach a cut."""
-    alive = {transitions[t][0] for t in cuts}
-    changed = True
-    while changed:  # backwards: a state that reaches a live state is live
-        changed = False
-        for q, _, q2 in transitions:
-            if q2 in alive and q not in alive:
-                alive.add(q)
-                changed = True
+def _trimmed(letters, keys, transitions, start) -> Automaton:
+    """Only the states on some infinite run: the greatest set of states each with a transition into
+    it (a run can go on from each), then those of it the start reaches."""
+    alive = set(range(len(keys)))
+    while True:
+        gone = alive - {q for q, _, q2 in transitions if q in alive and q2 in alive}
+        if not gone:
+            break
+        alive -= gone
     kept = [(q, k, q2) for q, k, q2 in transitions if q in alive and q2 in alive]
-    reach, stack = {start}, [start]
+    out: dict[int, list[int]] = {}
+    for q, _, q2 in kept:
+        out.setdefault(q, []).append(q2)
+    reach, stack = {start} & alive, [start] if start in alive else []
     while stack:
-        q = stack.pop()
-        for a, _, b in kept:
-            if a == q and b not in reach:
+        for b in out.get(stack.pop(), ()):
+            if b not in reach:
                 reach.add(b)
                 stack.append(b)
-    order = sorted(reach & alive) if start in alive else []
+    order = sorted(reach)
     index = {q: i for i, q in enumerate(order)}
     kept = tuple((index[a], k, index[b]) for a, k, b in kept if a in index and b in index)
     starts = tuple(index[q] for q in order if keys[q][0] == 0 and keys[q][1] == 0.0)
-    return Automaton(letters, tuple(keys[q] for q in order), kept, starts, connected)
+    return Automaton(letters, tuple(keys[q] for q in order), kept, starts)

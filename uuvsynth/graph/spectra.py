@@ -246,8 +246,8 @@ def _assumption(topology: Topology, graphs: tuple[Graph, ...], modes: tuple[Mode
     window = None
     sched = topology.schedule
     if sched is not None and sched.order == "any" and not unreachable and not admissible(graphs, sched).states:
-        window = (f"no block of at most {sched.window:g} s of the schedule's modes and dwells is jointly "
-                  "connected (or the follows rules keep apart the modes that would be)")
+        window = (f"no signal of the schedule's modes and dwells (and follows rules) can be cut into jointly "
+                  f"connected blocks of at most {sched.window:g} s")
     return AssumptionCheck(name=name, holds=not unreachable and window is None, lambda_min=float(lam),
                            unreachable=unreachable, window=window)
 

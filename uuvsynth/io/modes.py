@@ -224,6 +224,9 @@ def _any_order(r: Reader, node: dict, names: list[str], sequence: list[int]) -> 
             stray = [names[m] for m in after if m not in sequence]
             if stray:
                 raise r.fail(path, f"mode {stray[0]} is not in schedule.sequence; list only modes in play")
+            if names.index(name) in after:
+                raise r.fail(path, f"mode {name} may not follow itself: a switch changes the mode (a longer "
+                                   "hold is a longer dwell: list it in schedule.dwell)")
             table[names.index(name)] = tuple(dict.fromkeys(after))
         follows = tuple(table.get(k, ()) for k in range(len(names)))
     return Schedule(sequence=tuple(sequence), dwell=dwell, order="any", window=window, dwell_range=ranged,

@@ -80,10 +80,11 @@ def network_lines(net: NetworkCertificate) -> list[str]:
 
     verdict = "certified" if net.certified else "NOT certified"
     if net.every_order is not None:
-        lines = [f"  network ({net.network}), every admissible order: worst growth rate, 1/s — {verdict}"]
+        lines = [f"  network ({net.network}), every admissible order: worst growth rate — law (57) "
+                 f"{net.every_order['deso'].verdict}"]
         lines += [bound_line(b) for b in net.every_order.values()]
     elif net.period == 0:  # order any out of reach: the reason is ρ's
-        lines = [f"  network ({net.network}), every admissible order: {net.deso.why} — {verdict}"]
+        lines = [f"  network ({net.network}), every admissible order: {net.deso.why} — NOT certified"]
     else:
         lines = [f"  network ({net.network}): ρ_net = {rho(net.deso)} per {net.period:g} s — {verdict} (ρ_net < "
                  f"{net.deso.limit:g})",
@@ -156,13 +157,17 @@ def any_order_lines(ao) -> list[str]:
 
 
 def bound_line(b, what: str | None = None, names=()) -> str:
-    """One error system's any-order bound: ``[lower, upper] — verdict (upper: how); worst signal found: …``."""
+    """One error system's any-order bound: ``[lower, upper] 1/s — verdict; lower attained by: …; upper
+    proven by: …``."""
     from ..certificate.anyorder import witness_text
 
-    upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
     names = names or b.names
-    return (f"    {what or b.system}: [{b.lower:.4g}, {upper}] — {b.verdict} (upper: {b.method}); "
-            f"worst signal found: {witness_text(b.witness, names)}")
+    return (f"    {what or b.system}: [{b.lower:.4g}, {_upper_text(b)}] 1/s — {b.verdict}; lower attained by "
+            f"{witness_text(b.witness, names)}; upper proven by {b.method}")
+
+
+def _upper_text(b) -> str:
+    return "not proven" if b.upper is None else f"{b.upper:.4g}"
 
 
 def worst_order_lines(ao) -> list[str]:
@@ -324,12 +329,13 @@ class Outcome:
 
 
 def _any_order_summary(ao) -> str:
-    """``  every order: obs [0.1647, 0.1747], ctl [-0.4092, -0.3842] 1/s``."""
+    """``  every order: obs [0.1647, 1.777], ctl [-0.4087, 0.4949] 1/s refuted``."""
     if ao is None:
         return ""
-    parts = [f"{short} [{ao.bounds[k].lower:.4g}, {'—' if ao.bounds[k].upper is None else f'{ao.bounds[k].upper:.4g}'}]"
+    parts = [f"{short} [{ao.bounds[k].lower:.4g}, {_upper_text(ao.bounds[k])}]"
              for k, short in (("observer", "obs"), ("tracking", "ctl"))]
-    return f"  every order: {', '.join(parts)} 1/s"
+    verdict = "certified" if ao.certified else "refuted" if ao.refuted else "undecided"
+    return f"  every order: {', '.join(parts)} 1/s, {verdict}"
 
 
 def design_outcome(file: str, d: Design, seconds: float) -> Outcome:
@@ -349,8 +355,7 @@ def _net_summary(net: NetworkCertificate | None) -> str:
         return ""
     if net.every_order is not None:
         b = net.every_order["deso"]
-        upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
-        return f"  network, every order: [{b.lower:.4g}, {upper}] 1/s {b.verdict}"
+        return f"  network, every order: [{b.lower:.4g}, {_upper_text(b)}] 1/s, {b.verdict}"
     if net.period == 0:
         return "  network, every order: out of reach"
     rho = "undecided" if net.deso.rho is None else radius_text(net.deso, ".4f")

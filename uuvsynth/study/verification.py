@@ -160,8 +160,8 @@ def evidence(topology: Topology, settings: VerifySettings) -> str:
     if sched.order == "cyclic":
         return "cyclic schedule (the monodromy certificate is exact for it)"
     if sched.order == "any":
-        return (f"every admissible order: one random admissible signal (seed {settings.seed}); the any-order "
-                "certificate covers them all")
+        return (f"every admissible order: one random admissible signal (seed {settings.seed}); only the any-order "
+                "certificate speaks for all of them")
     return (f"random-order schedule: statistical evidence only, one realisation of the switching "
             f"signal (seed {settings.seed}); try other seeds")
 

@@ -114,6 +114,8 @@ class NetworkCertificate:
             upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
             return (f"network certificate, every admissible order: the worst growth rate of the DESO loop is in "
                     f"[{b.lower:.4g}, {upper}] 1/s — {b.verdict} on this network ({self.network})")
+        if self.period == 0:  # order any, out of reach: there is no ρ, only why
+            return f"network certificate, every admissible order: {self.deso.why} ({self.network})"
         if self.deso.rho is None:
             return f"network certificate undecided: ρ_net {self.deso.unresolved()}"
         if self.deso.bound is not None:
@@ -187,7 +189,7 @@ def _every_order(topology, graphs, gains: Gains, s) -> NetworkCertificate:
     bounds = every_order(topology, graphs, gains, s, ORDER_BUDGET)
     notes = (NOTE_NOISE, NOTE_SATURATION, NOTE_ANY)
     if isinstance(bounds, str):
-        why = Radius(None, why=f"every admissible order on this network is out of reach: {bounds}")
+        why = Radius(None, why=f"out of reach of the bounds: {bounds}")
         return NetworkCertificate(why, why, 0.0, 0, describe(s.sensing, s.comms), s.comms.loss, notes=notes)
     none = Radius(None, why="every admissible order: no period, see the any-order bounds")
     return NetworkCertificate(none, none, 0.0, 0, describe(s.sensing, s.comms), s.comms.loss, notes=notes,
