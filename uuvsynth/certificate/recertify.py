@@ -202,6 +202,9 @@ def _any_order_checks(ao) -> list[Check]:
         value = b.lower if b.verdict == "refuted" else (math.nan if b.upper is None else b.upper)
         detail = (f"worst growth rate over every admissible signal (window {ao.window:g} s) in [{b.lower:.4g}, "
                   f"{upper}] 1/s — {b.verdict}; lower: {witness_text(b.witness, ao.names)}; upper: {b.method}")
+        if b.verdict == "undecided":
+            detail += ("; what narrows it: a shorter schedule.window or longer dwells (fewer signals), or gains "
+                       "searched for every order (design.for_any_order)")
         out.append(Check(CheckKind.ANY_ORDER, f"any-order rate {short}", value, 0.0, b.verdict == "certified",
                          detail))
     return out
