@@ -63,9 +63,10 @@ def sweep_dask(args) -> Result:
     and ≤ 5 %, read against this process with the start-up counted in, then ≤ 0.65×: the same code
     measured 0.64× on 21 Dec, 0.73× and 1.14× on 22 Dec — two workers need both of this machine's
     cores free, and the second is not always; 0.8× still asks for a real gain from the second worker).
-    A point is a Python-heavy stream of small NumPy calls, and a worker runs it in a thread beside its event loop, heartbeats
-    and profiler, which take the GIL between those calls: measured, a point costs 1.25 s on a worker
-    against 1.0 s in a plain process on one BLAS thread, with the profiler off as well as on."""
+    A point is a Python-heavy stream of small NumPy calls, and a worker runs it in a thread beside its
+    event loop, heartbeats and profiler, which take the GIL between those calls: measured, a point
+    costs 1.25 s on a worker against 1.0 s in a plain process on one BLAS thread, with the profiler
+    off as well as on."""
     import importlib
     import os
     import subprocess
