@@ -11,11 +11,11 @@ do to the idealised error systems: ``lower`` from an admissible periodic signal 
 schedule's network certificate is that ρ), ``upper`` from path-complete Lyapunov functions
 re-checked in NumPy.
 
-Out of reach, and said in words (the network's verdict is then undecided, never the idealised one):
-a dwell interval (a piece ending between two events moves the event pattern of the next), a dwell
-that is not a whole number of event periods, a lifted state above ``DENSE_LIFTED`` (the maps are
-formed densely) — and the LMIs stop at ``anyorder.DIMENSION_LIMIT`` states, leaving the upper bound
-open.
+Out of reach, and said in words (the gains are then not certified for the network, and the
+idealised verdict is never shown in its place): a dwell interval (a piece ending between two events
+moves the event pattern of the next), a dwell that is not a whole number of event periods, a lifted
+state above ``DENSE_LIFTED`` (the maps are formed densely) — and the upper bound stops at
+``anyorder.DIMENSION_LIMIT`` states, leaving it open.
 """
 
 from __future__ import annotations
