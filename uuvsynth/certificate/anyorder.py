@@ -99,7 +99,14 @@ def witness_text(w: Witness | None, names) -> str:
 
 def witness_schedule(w: Witness, names) -> dict:
     """The periodic signal as a cyclic ``schedule:`` a topology file can hold (its monodromy is ρ)."""
-    return {"sequence": [names[m] for m, _ in w.pieces], "dwell": [d for _, d in w.pieces], "order": "cyclic"}
+    return cyclic_document(witness_cycle(w), names)
+
+
+def cyclic_document(schedule, names=None) -> dict:
+    """A cyclic :class:`~uuvsynth.io.modes.Schedule` as the ``schedule:`` of a topology file, with the
+    modes' ``names`` (None: their indices)."""
+    return {"sequence": [names[m] if names else m for m in schedule.sequence], "dwell": list(schedule.dwell),
+            "order": "cyclic"}
 
 
 def witness_cycle(w: Witness):
@@ -136,6 +143,11 @@ class Bound:
     method: str
     seconds: float
     names: tuple[str, ...] = ()
+
+    @property
+    def upper_text(self) -> str:
+        """``upper`` in words: the number, or ``not proven``."""
+        return "not proven" if self.upper is None else f"{self.upper:.4g}"
 
     @property
     def verdict(self) -> str:

@@ -198,10 +198,9 @@ def _any_order_checks(ao) -> list[Check]:
     out = []
     for key, short in (("observer", "obs"), ("tracking", "ctl")):
         b = ao.bounds[key]
-        upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
         value = b.lower if b.verdict == "refuted" else (math.nan if b.upper is None else b.upper)
         detail = (f"worst growth rate over every admissible signal (window {ao.window:g} s) in [{b.lower:.4g}, "
-                  f"{upper}] 1/s — {b.verdict}; lower: {witness_text(b.witness, ao.names)}; upper: {b.method}")
+                  f"{b.upper_text}] 1/s — {b.verdict}; lower: {witness_text(b.witness, ao.names)}; upper: {b.method}")
         if b.verdict == "undecided":
             detail += ("; what narrows it: a shorter schedule.window or longer dwells (fewer signals), or gains "
                        "searched for every order (design.for_any_order)")

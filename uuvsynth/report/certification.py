@@ -162,12 +162,9 @@ def bound_line(b, what: str | None = None, names=()) -> str:
     from ..certificate.anyorder import witness_text
 
     names = names or b.names
-    return (f"    {what or b.system}: [{b.lower:.4g}, {_upper_text(b)}] 1/s — {b.verdict}; lower attained by "
+    return (f"    {what or b.system}: [{b.lower:.4g}, {b.upper_text}] 1/s — {b.verdict}; lower attained by "
             f"{witness_text(b.witness, names)}; upper proven by {b.method}")
 
-
-def _upper_text(b) -> str:
-    return "not proven" if b.upper is None else f"{b.upper:.4g}"
 
 
 def worst_order_lines(ao) -> list[str]:
@@ -332,7 +329,7 @@ def _any_order_summary(ao) -> str:
     """``  every order: obs [0.1647, 1.777], ctl [-0.4087, 0.4949] 1/s refuted``."""
     if ao is None:
         return ""
-    parts = [f"{short} [{ao.bounds[k].lower:.4g}, {_upper_text(ao.bounds[k])}]"
+    parts = [f"{short} [{ao.bounds[k].lower:.4g}, {ao.bounds[k].upper_text}]"
              for k, short in (("observer", "obs"), ("tracking", "ctl"))]
     verdict = "certified" if ao.certified else "refuted" if ao.refuted else "undecided"
     return f"  every order: {', '.join(parts)} 1/s, {verdict}"
@@ -355,7 +352,7 @@ def _net_summary(net: NetworkCertificate | None) -> str:
         return ""
     if net.every_order is not None:
         b = net.every_order["deso"]
-        return f"  network, every order: [{b.lower:.4g}, {_upper_text(b)}] 1/s, {b.verdict}"
+        return f"  network, every order: [{b.lower:.4g}, {b.upper_text}] 1/s, {b.verdict}"
     if net.period == 0:
         return "  network, every order: out of reach"
     rho = "undecided" if net.deso.rho is None else radius_text(net.deso, ".4f")

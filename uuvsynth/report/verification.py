@@ -79,9 +79,9 @@ def verification_document(v: Verification, gains_source: str, certified: bool, n
 
 def _worst_document(w: Verification, topology: Topology) -> dict:
     """``order: any``: the runs on the worst signal found — its schedule, verdict and metrics."""
-    sched = w.schedule
-    return {"schedule": {"sequence": [topology.modes[m].name for m in sched.sequence], "dwell": list(sched.dwell),
-                         "order": "cyclic"},
+    from ..certificate.anyorder import cyclic_document
+
+    return {"schedule": cyclic_document(w.schedule, [m.name for m in topology.modes]),
             "passed": w.passed, "failures": list(w.failures),
             "models": {r.model: {"deso": _metrics_document(r.deso, w.actuators.limits)} for r in w.models}}
 
@@ -214,6 +214,8 @@ def trajectories_npz(v: Verification, topology: Topology) -> bytes:
 def monte_carlo_document(mc, names=None) -> dict:
     """The ``monte_carlo`` section of ``verify --json`` (and of a sweep row); ``names``: the modes', for
     the worst signal's schedule (``order: any``)."""
+    from ..certificate.anyorder import cyclic_document
+
     return plain({
         "runs": mc.runs, "passed": mc.passed, "pass_rate": mc.pass_rate, "ci95": list(mc.ci95),
         "min_pass_rate": mc.min_pass_rate, "quantiles": mc.quantiles(), "worst_seed": mc.worst.seed,
@@ -221,9 +223,8 @@ def monte_carlo_document(mc, names=None) -> dict:
         "realisations": [{"seed": o.seed, "passed": o.passed, "e_p": o.e_p, "e_v": o.e_v, "e_d": o.e_d,
                           "uncertainty": o.uncertainty, "failures": list(o.failures)} for o in mc.outcomes],
         **({} if mc.worst_signal is None else {"worst_signal": {
-            "schedule": {"sequence": [names[m] if names else m for m in mc.worst_schedule.sequence],
-                         "dwell": list(mc.worst_schedule.dwell),
-                         "order": "cyclic"}, **monte_carlo_document(mc.worst_signal)}}),
+            "schedule": cyclic_document(mc.worst_schedule, names),
+            **monte_carlo_document(mc.worst_signal)}}),
     })
 
 

@@ -111,9 +111,8 @@ class NetworkCertificate:
             return None
         if self.every_order is not None:
             b = self.every_order["deso"]
-            upper = "not proven" if b.upper is None else f"{b.upper:.4g}"
             return (f"network certificate, every admissible order: the worst growth rate of the DESO loop is in "
-                    f"[{b.lower:.4g}, {upper}] 1/s — {b.verdict} on this network ({self.network})")
+                    f"[{b.lower:.4g}, {b.upper_text}] 1/s — {b.verdict} on this network ({self.network})")
         if self.period == 0:  # order any, out of reach: there is no ρ, only why
             return f"network certificate, every admissible order: {self.deso.why} ({self.network})"
         if self.deso.rho is None:
